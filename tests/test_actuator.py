@@ -129,7 +129,7 @@ def closed_drivetrain(config, initial_state, duration, command=0.0, accuracy=1e-
     sim.AdvanceTo(duration)
     root = sim.get_context()
     logic = hw.systems["sampler"].model.drivetrain
-    return (state_log.FindLog(root).data().T, hw.logs["drivetrain"].FindLog(root).data().T, logic, pc.params)
+    return (state_log.FindLog(root).data().T, hw.read_logs(root)["drivetrain"][1], logic, pc.params)
 
 
 def test_backlash_energy_is_conserved_between_impacts_and_lost_at_them():

@@ -113,7 +113,7 @@ def hardware_loop(config, *, seed, gains=LQR_J, duration=2.0, initial=(0.0, 0.0,
     sim.AdvanceTo(duration)
     root = sim.get_context()
     out = {k: v.FindLog(root).data().T for k, v in logs.items()}
-    out.update({k: v.FindLog(root).data().T for k, v in hw.logs.items()})
+    out.update({k: data for k, (_, data) in hw.read_logs(root).items()})
     out["ports"] = hw
     return out
 

@@ -226,5 +226,4 @@ def make_closed_loop(scenario: Scenario, *, hardware=None, seed: Optional[int] =
                       pendulum_reference=theta_r, feedforward_torque=tau_s, state_log=state_log,
                       reference_log=reference_log, torque_log=torque_log, measured_log=measured_log,
                       push_log=push_log, hardware=hardware, seed=seed,
-                      extras={"hardware_logs": dict(hw.logs), "hardware_log_names": dict(hw.log_names),
-                              "hardware_systems": dict(hw.systems)})
+                      extras={"hardware_ports": hw, "hardware_systems": dict(hw.systems)})

@@ -8,9 +8,9 @@ controller (diagram.py's "[measurement]" and "[actuator]" stages)::
                                                             │                 │ held memory (C++ MatrixGain)
     plant "state", push, applied torque ──▶ hardware_inputs (C++ Mux) ──▶ hardware (Python)
                                                  ▲                            │ sample = [estimate, raw, memory]
-                                                 └── hardware_memory (C++ ZeroOrderHold) ◀── hardware_split
+                                                 └── hardware_memory (C++ ZeroOrderHold) ◀── hardware_split (Demux)
                                                                                │
-                                   controller "state" ◀── hardware_outputs ◀───┘  (estimate; raw codes → logs)
+                                   controller "state" ◀── estimate ◀───────────┘  (raw codes → logs)
 
 Everything sampled (sensor readings, ADC, estimator, backlash modes, current loop, held friction) is
 computed in **one** Python evaluation per sample t_k, shared through Drake's cache by the controller,
@@ -27,7 +27,8 @@ The plant must be built with :func:`resolve_plant_config` (the profile's resista
 ``actuation`` on, the drive friction moves from the plant to the drive train and the plant carries the
 reflected rotor inertia).
 
-Logs (``HardwarePorts.logs``, VectorLogSinks at the period; rows in ``HardwarePorts.log_names``):
+Logs (:meth:`HardwarePorts.read_logs`; two VectorLogSinks at the period, ``HardwarePorts.logs``: the
+sampled model's whole output vector, and the applied torque; row names in ``HardwarePorts.log_names``):
 ``sensor_raw`` [encoder counts, accel forward code, accel up code, gyro code] read at t_k;
 ``applied_torque`` the torque the plant receives, at t_k⁻ (before the command update at t_k);
 ``drivetrain`` [current (as wheel torque), face, momentum-transfer torque, gap δ, rotor rate] as set at
@@ -95,6 +96,11 @@ class HardwareConfig:
     gearbox: GearboxConfig = field(default_factory=GearboxConfig)
     drive_resistance: Optional[ResistanceModel] = None  # τ_r,m on the wheel–body rate; None: the scenario's
     rolling_resistance: Optional[ResistanceModel] = None  # τ_r,w on the wheel rate; None: the scenario's
+    # Target accuracy of the error-controlled integrator for runs under this profile (simulate's
+    # ``accuracy`` when not given); None: simulate.DEFAULT_ACCURACY (1e-6).  A profile with sensor
+    # noise can ask for less: the noise keeps the loop moving and roughly doubles the steps at 1e-6
+    # (see the hardware profile's comment for the evidence that its verdicts do not depend on it).
+    integrator_accuracy: Optional[float] = None
 
     def validate(self) -> "HardwareConfig":
         """Check every sub-configuration; returns self (raises ValueError naming the field)."""
@@ -107,6 +113,11 @@ class HardwareConfig:
             model = getattr(self, name)
             if model is not None:
                 model.validate()
+        if self.integrator_accuracy is not None:
+            a = self.integrator_accuracy
+            if isinstance(a, bool) or not isinstance(a, (int, float)) or not math.isfinite(a) or not 0 < a < 1:
+                raise ValueError(f"HardwareConfig.integrator_accuracy must be a number in (0, 1) or null, got {a!r}")
+            self.integrator_accuracy = float(a)
         if self.actuation and self.gearbox.backlash and self.motor.reflected_inertia <= 0:
             raise ValueError("HardwareConfig: gearbox.backlash needs motor.rotor_inertia > 0 and "
                              "motor.reflect_rotor_inertia = true")
@@ -126,8 +137,21 @@ class HardwarePorts:
     torque_input: InputPort  # connect the controller's "torque" here
     applied_torque: OutputPort  # the torque the plant receives [N·m]
     systems: dict = field(default_factory=dict)  # name → System added
-    logs: dict = field(default_factory=dict)  # name → VectorLogSink (sampled at the period)
+    logs: dict = field(default_factory=dict)  # sink name → VectorLogSink (sampled at the period)
     log_names: dict = field(default_factory=dict)  # log name → tuple of row names
+    log_rows: dict = field(default_factory=dict)  # log name → (sink name, row indices in that sink)
+
+    def read_logs(self, root_context) -> dict:
+        """Each log (``log_names``) as (sample times (N,), data (N, rows)) from a finished simulation.
+
+        Several logs share one sink (the sampled model's whole output vector is logged once: a
+        logger per signal would cost dependency tracking at every derivative evaluation).
+        """
+        out = {}
+        for name, (sink_name, rows) in self.log_rows.items():
+            log = self.logs[sink_name].FindLog(root_context)
+            out[name] = (log.sample_times().copy(), log.data()[list(rows), :].T.copy())
+        return out
 
 
 # ----------------------------------------------------------------------------- the fused sampled model
@@ -293,15 +317,12 @@ def add_hardware(builder, plant, config: HardwareConfig, *, period: float, seed:
                                      plant_drive_resistance=plant.drive_resistance)
     model = HardwareModel(period=period, sensors=sensors, estimator=estimator, drivetrain=drivetrain)
 
-    sampler, inputs, outputs, held = add_sampled_system(builder, model, prefix)
+    groups = (4, 4) if sensors is not None else None  # [estimate, raw readings]
+    sampler, inputs, outputs, held = add_sampled_system(builder, model, prefix, output_groups=groups)
     systems.update(sampler=sampler)
     sample_port = sampler.GetOutputPort("sample")
     if outputs is not None:
-        split = builder.AddNamedSystem(f"{prefix}_outputs", Demultiplexer([4, 4]))
-        systems["outputs"] = split
-        builder.Connect(outputs, split.get_input_port())
-        measured = split.get_output_port(0)
-        raw = split.get_output_port(1)
+        measured, raw = outputs
     else:
         measured = plant.GetOutputPort("state")
         raw = None
@@ -329,30 +350,29 @@ def add_hardware(builder, plant, config: HardwareConfig, *, period: float, seed:
     builder.Connect(applied, plant.GetInputPort("torque"))
     builder.Connect(applied, inputs["torque"])
 
+    log_rows = {}
     if log:
-        def add_log(name, port, rows):
+        def add_sink(name, port):
             sink = builder.AddNamedSystem(f"{prefix}_{name}_log", VectorLogSink(port.size(), period))
             builder.Connect(port, sink.get_input_port())
             logs[name] = sink
-            log_names[name] = tuple(rows)
 
+        # One sink for everything the sampled model computes at t_k (its whole "sample" vector):
+        # the raw readings and the drive-train fields are rows of it.
+        add_sink("sample", sample_port)
         if raw is not None:
-            add_log("sensor_raw", raw, SensorSuite.raw_names)
-        add_log("applied_torque", applied, ("applied_torque",))
+            log_rows["sensor_raw"] = ("sample", tuple(range(4, 8)))
+            log_names["sensor_raw"] = tuple(SensorSuite.raw_names)
+        add_sink("applied_torque", applied)
+        log_rows["applied_torque"] = ("applied_torque", (0,))
+        log_names["applied_torque"] = ("applied_torque",)
         if drivetrain is not None:
-            rows = (DrivetrainLogic.I_CURRENT, DrivetrainLogic.I_FACE, DrivetrainLogic.I_TRANSFER,
-                    DrivetrainLogic.I_GAP, DrivetrainLogic.I_ROTOR_RATE)
-            width = model.output_size + model.memory_size
-            pick = np.zeros((len(rows), width))
-            for i, j in enumerate(rows):
-                pick[i, model.output_size + model.drivetrain_offset + j] = 1.0
-            select = builder.AddNamedSystem(f"{prefix}_drivetrain_state", MatrixGain(pick))
-            systems["drivetrain_state"] = select
-            builder.Connect(sample_port, select.get_input_port())
-            add_log("drivetrain", select.get_output_port(),
-                    ("motor_torque_state", "face", "transfer_torque", "gap", "rotor_rate"))
+            fields = (DrivetrainLogic.I_CURRENT, DrivetrainLogic.I_FACE, DrivetrainLogic.I_TRANSFER,
+                      DrivetrainLogic.I_GAP, DrivetrainLogic.I_ROTOR_RATE)
+            log_rows["drivetrain"] = ("sample", tuple(model.output_size + model.drivetrain_offset + j for j in fields))
+            log_names["drivetrain"] = ("motor_torque_state", "face", "transfer_torque", "gap", "rotor_rate")
     return HardwarePorts(measured_state=measured, torque_input=command.get_input_port(), applied_torque=applied,
-                         systems=systems, logs=logs, log_names=log_names)
+                         systems=systems, logs=logs, log_names=log_names, log_rows=log_rows)
 
 
 # ----------------------------------------------------------------------------- profiles

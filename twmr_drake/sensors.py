@@ -531,14 +531,17 @@ def SampledSystem_(T):
 SampledSystem = SampledSystem_[None]
 
 
-def add_sampled_system(builder, model, name: str):
+def add_sampled_system(builder, model, name: str, output_groups=None):
     """Add a :class:`SampledSystem` for ``model``, a C++ Multiplexer for its inputs, and close its memory
     loop with a C++ ZeroOrderHold at ``model.period``.
 
-    Returns (system, inputs, outputs_port, held_memory_port): ``inputs`` maps the model's input names to
-    the Multiplexer's input ports (connect them; all must be connected); ``outputs_port`` is the model
+    Returns (system, inputs, outputs, held_memory_port): ``inputs`` maps the model's input names to
+    the Multiplexer's input ports (connect them; all must be connected); ``outputs`` is the model
     outputs at t_k (a C++ Demultiplexer output of the same cached Python evaluation; None when the
-    model has no outputs); ``held_memory_port`` the memory stored at the last sample.
+    model has no outputs) — or, with ``output_groups`` (sizes summing to ``model.output_size``), a
+    list of one port per group, split by the same Demultiplexer (one system fewer than splitting
+    again: every system downstream of the plant state costs dependency tracking at each derivative
+    evaluation); ``held_memory_port`` the memory stored at the last sample.
     """
     system = builder.AddNamedSystem(name, SampledSystem(model))
     sizes = [n for _, n in model.input_ports] + [model.memory_size]
@@ -547,11 +550,16 @@ def add_sampled_system(builder, model, name: str):
     builder.Connect(mux.get_output_port(), system.get_input_port())
     builder.Connect(hold.get_output_port(), mux.get_input_port(len(sizes) - 1))
     inputs = {port_name: mux.get_input_port(i) for i, (port_name, _) in enumerate(model.input_ports)}
+    groups = [model.output_size] if output_groups is None else [int(n) for n in output_groups]
     if model.output_size:
-        split = builder.AddNamedSystem(f"{name}_split", Demultiplexer([model.output_size, model.memory_size]))
+        if sum(groups) != model.output_size or min(groups) <= 0:
+            raise ValueError(f"add_sampled_system: output_groups {list(groups)} must be positive sizes summing to "
+                             f"the model's output size {model.output_size}")
+        split = builder.AddNamedSystem(f"{name}_split", Demultiplexer(groups + [model.memory_size]))
         builder.Connect(system.GetOutputPort("sample"), split.get_input_port())
-        builder.Connect(split.get_output_port(1), hold.get_input_port())
-        outputs = split.get_output_port(0)
+        builder.Connect(split.get_output_port(len(groups)), hold.get_input_port())
+        ports = [split.get_output_port(i) for i in range(len(groups))]
+        outputs = ports[0] if output_groups is None else ports
     else:
         builder.Connect(system.GetOutputPort("sample"), hold.get_input_port())
         outputs = None

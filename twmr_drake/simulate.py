@@ -47,7 +47,7 @@ class SimulationResult:
 
 
 def simulate(scenario: Scenario, *, closed_loop: Optional[ClosedLoop] = None, hardware=None,
-             seed: Optional[int] = None, accuracy: float = DEFAULT_ACCURACY,
+             seed: Optional[int] = None, accuracy: Optional[float] = None,
              compute_metrics: bool = True) -> SimulationResult:
     """Simulate a scenario; stops cleanly when |θ| passes the fall angle.
 
@@ -60,8 +60,9 @@ def simulate(scenario: Scenario, *, closed_loop: Optional[ClosedLoop] = None, ha
         A hardware profile for :func:`~twmr_drake.diagram.make_closed_loop` (None: nominal).
     seed : int, optional
         Sensor-noise seed (None: ``scenario.seed``).
-    accuracy : float
-        Target accuracy of the error-controlled RK3 integrator.
+    accuracy : float, optional
+        Target accuracy of the error-controlled RK3 integrator; None: the hardware profile's
+        ``integrator_accuracy`` if it sets one, else :data:`DEFAULT_ACCURACY`.
     compute_metrics : bool
         Fill ``result.metrics`` with :func:`twmr_drake.experiments.standard_metrics`.
     """
@@ -72,8 +73,10 @@ def simulate(scenario: Scenario, *, closed_loop: Optional[ClosedLoop] = None, ha
     root = sim.get_mutable_context()
     plant_ctx = loop.plant_context(root)
     plant_ctx.SetContinuousState(np.asarray(scenario.initial_state, dtype=float))
+    if accuracy is None:
+        accuracy = getattr(loop.hardware, "integrator_accuracy", None) or DEFAULT_ACCURACY
     integrator = sim.get_mutable_integrator()
-    integrator.set_target_accuracy(accuracy)
+    integrator.set_target_accuracy(float(accuracy))
     integrator.set_maximum_step_size(period)
 
     fall_angle = math.radians(scenario.fall_angle_deg)
@@ -124,18 +127,16 @@ def simulate(scenario: Scenario, *, closed_loop: Optional[ClosedLoop] = None, ha
         push = np.append(push, now(loop.push_log)[0] if loop.push_log is not None else 0.0)
         torque = np.append(torque, now(loop.torque_log)[0])
     extras = {}
-    logs = loop.extras.get("hardware_logs", {})
-    if logs:
-        names = loop.extras.get("hardware_log_names", {})
+    ports = loop.extras.get("hardware_ports")
+    if ports is not None and ports.log_rows:
         hw = {}
-        for key, sink in logs.items():
-            lt, data = series(sink)
+        for key, (lt, data) in ports.read_logs(root).items():
             data = data[lt <= t[-1] + 1e-9]
             if len(data) == len(t) - 1:  # the run ended between samples (a fall): hold the last reading
                 data = np.vstack([data, data[-1:]])
             hw[key] = data
         extras["hardware"] = hw
-        extras["hardware_log_names"] = names
+        extras["hardware_log_names"] = dict(ports.log_names)
         raw = hw.get("sensor_raw")
         if raw is not None and len(raw) == len(t):
             extras["sensors"] = {"encoder_counts": raw[:, 0], "accel_codes": raw[:, 1:3], "gyro_code": raw[:, 3]}

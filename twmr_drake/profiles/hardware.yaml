@@ -23,6 +23,13 @@
 # settling from 34.4 s to 36.3 s, outside its 20-35 s window).
 sensing: true
 actuation: true
+# Integrator target accuracy for runs under this profile (simulate's default is 1e-6).  The sensor noise
+# keeps the loop moving, so RK3 at 1e-6 takes 2.4 steps per 10 ms period (1.35 at 1e-5, 1.2 noise-free);
+# 1e-5 halves the cost of a run.  The verdicts do not hinge on it: over tolerances 1e-5, 1e-6, 1e-7 and
+# noise seeds 0, 1, 2 (9 runs each) fig8, fig9, fig17 fail and fig10, fig11, fig13, fig15, fig16 pass in
+# every run; fig12 (SMC, settle in 20-35 s) is marginal under any tolerance: its settling time spreads
+# over 28.5-39.1 s (pass 3/3 seeds at 1e-6, 2/3 at 1e-5, 1/3 at 1e-7).
+integrator_accuracy: 1.0e-5
 encoder:                       # 500 CPT on the motor, 132:1 -> 66000 counts per relative wheel turn
   counts_per_motor_turn: 500
   gear_ratio: 132.0
