@@ -109,6 +109,7 @@ __all__ = [
     "drive_friction",
     "rigid_coupling_torque",
     "DrivetrainLogic",
+    "drivetrain_torque",
     "make_drivetrain_output",
     "reflected_inertia_lqr_change",
 ]
@@ -532,13 +533,14 @@ DRIVE_MEMORY_FIELDS = (DrivetrainLogic.I_CURRENT, DrivetrainLogic.I_FACE, Drivet
                        DrivetrainLogic.I_FRICTION, 12, 13, 14, 15, 16)
 
 
-def make_drivetrain_output(logic: DrivetrainLogic) -> SymbolicVectorSystem:
-    """The torque the plant receives, as a C++ SymbolicVectorSystem (evaluated at each derivative call).
+def drivetrain_torque(logic: DrivetrainLogic, velocity, angle, angular_velocity, push, command, fields):
+    """The torque the plant receives between samples (scalar-generic: float or symbolic Expression).
 
-    Input (15): [x, ẋ, θ, θ̇, push F [N], command u [N·m], i_k, f, τ_x, τ_c,k, c₀, g_v, g_θ, g_w, g_F]
-    (the last nine from the held memory, :data:`DRIVE_MEMORY_FIELDS`).  Output (1) [N·m], with u_m = u_sat + (i_k − u_sat)·c the
-    mean motor torque of the clipped command and d = u_m − τ_f + τ_x the torque driving the rotor,
-    τ_f = b·(ẋ/r − θ̇) + (τ_c,k held, or the dry friction of ẋ/r − θ̇ when not ``sampled_friction``):
+    ``fields`` are the held memory entries :data:`DRIVE_MEMORY_FIELDS` [i_k, f, τ_x, τ_c,k, c₀, g_v,
+    g_θ, g_w, g_F]; ``command`` u [N·m] the controller's held command, ``push`` F [N].  With
+    u_m = u_sat + (i_k − u_sat)·c the mean motor torque of the clipped command and d = u_m − τ_f + τ_x
+    the torque driving the rotor, τ_f = b·(ẋ/r − θ̇) + (τ_c,k held, or the dry friction of ẋ/r − θ̇
+    when not ``sampled_friction``):
 
     - without backlash: d (the plant carries the rotor: a rigid transmission);
     - with backlash, engaged on face f and pushing, f·(d − Jα(x)) > 0 (the sign of the tooth torque
@@ -550,31 +552,40 @@ def make_drivetrain_output(logic: DrivetrainLogic) -> SymbolicVectorSystem:
       :func:`dynamics.accelerations`): evaluating the full trigonometric expression in C++ cost
       about 10 µs per derivative, the expansion is linear.
 
-    The output is continuous at a separation (d = Jα there): for f = +1 it is max(d, Jα), for f = −1
-    min(d, Jα).
+    The result is continuous at a separation (d = Jα there): for f = +1 it is max(d, Jα), for f = −1
+    min(d, Jα).  :func:`make_drivetrain_output` evaluates it on symbolic variables, in C++.
     """
-    u = MakeVectorVariable(6 + len(DRIVE_MEMORY_FIELDS), "drive_in")
-    e = [Expression(v) for v in u]
-    v, th, w, push, command = e[1], e[2], e[3], e[4], e[5]
-    current, face, transfer, held_dry = e[6], e[7], e[8], e[9]
-    c0, g_v, g_th, g_w, g_f = e[10], e[11], e[12], e[13], e[14]
+    current, face, transfer, held_dry, c0, g_v, g_th, g_w, g_f = fields
     lim = logic.torque_limit
     u_sat = scalar.clip(command, -lim, lim) if lim is not None else command
     u_m = u_sat + (current - u_sat) * logic.current_mean if logic.current_mean else u_sat
     drive = u_m
-    rate = v / logic.params.wheel_radius - w
+    rate = velocity / logic.params.wheel_radius - angular_velocity
     if logic.viscous:
         drive = drive - logic.viscous * rate
     if logic._has_dry:
         drive = drive - (held_dry if logic.sampled_friction else logic.dry_friction(rate))
     if logic.beta > 0:
         drive = drive + transfer
-        follow = logic.inertia * (c0 + g_v * v + g_th * th + g_w * w + g_f * push)
-        tau = scalar.where(face * (drive - follow) > 0.0, drive, follow)
-    else:
-        tau = drive + 0.0 * e[0]
+        follow = logic.inertia * (c0 + g_v * velocity + g_th * angle + g_w * angular_velocity + g_f * push)
+        return scalar.where(face * (drive - follow) > 0.0, drive, follow)
+    return drive
+
+
+def make_drivetrain_output(logic: DrivetrainLogic) -> SymbolicVectorSystem:
+    """The torque the plant receives, as a C++ SymbolicVectorSystem (evaluated at each derivative call).
+
+    Input (15): [x, ẋ, θ, θ̇, push F [N], command u [N·m], i_k, f, τ_x, τ_c,k, c₀, g_v, g_θ, g_w, g_F]
+    (the last nine from the held memory, :data:`DRIVE_MEMORY_FIELDS`).  Output (1) [N·m]: the law of
+    :func:`drivetrain_torque`.  (Folding the law into the compiled plant's own SymbolicVectorSystem
+    was measured and is not faster: Drake's expressions share no subexpressions, and the torque
+    enters each of ẍ, θ̈ twice through Cramer's rule.)
+    """
+    u = MakeVectorVariable(6 + len(DRIVE_MEMORY_FIELDS), "drive_in")
+    e = [Expression(v) for v in u]
+    tau = drivetrain_torque(logic, e[1], e[2], e[3], e[4], e[5], e[6:]) + 0.0 * e[0]
     # A SymbolicVectorSystem in a continuous diagram needs a state: one constant dummy, ż = 0, which
-    # costs the integrator nothing.
+    # costs the integrator nothing (Drake 1.51 aborts in DoCalcTimeDerivatives without one).
     z = MakeVectorVariable(1, "drive_dummy")
     return SymbolicVectorSystem(state=z, input=u, dynamics=[0.0 * z[0]], output=[tau])
 

@@ -23,7 +23,9 @@ Every function is scalar-generic: ``float``, ``AutoDiffXd`` and ``symbolic.Expre
 error vector as a list / object array of length 4; a symbolic result is a single ``if_then_else``
 expression), and vectorized over float arrays of shape (N, 4) (no Python loop over samples).
 There is one implementation of the math (:func:`_firing_strengths`, :func:`_weighted_average`);
-the float (4,) call goes through the same numpy code.
+the float (4,) call goes through the same numpy code, except :meth:`FuzzyRuleBase.torque` (the
+controller's hot path), which evaluates one float error vector with Python floats
+(:meth:`FuzzyRuleBase.torque_float`, tested equal to :func:`fuzzy_torque`).
 
 The equivalent gains of Fig. 18 are computed by evaluating the rule base; the printed (16)–(17)
 have a slip (the factor Σ n_i must be the signed sum of the rule outputs whose label for e_j is P).
@@ -522,18 +524,33 @@ class FuzzyRuleBase:
         floats and factorized along Table I's order: rules 4a+b+1 (a, b = 0..3) have the (e3, e4)
         labels of pair a and the (e1, e2) labels of pair b, pairs ordered PP, PN, NP, NN, so the 16
         firing strengths are the outer product of two 4-vectors (16 products instead of 48).
+
+        Written out (no loop, no tuples) for speed; the memberships are :func:`_smf_float` and the
+        sums keep their order (num starts at 0.0 and adds the rows a = 0..3), so the value is the
+        same to the last bit as the looped version (``tests/test_controller_fast_paths.py`` keeps
+        that version as a reference).
         """
-        m1, m2, m3, m4 = self._m
         if e1 != e1 or e2 != e2 or e3 != e3 or e4 != e4:
             raise ValueError(f"errors must not contain NaN, got {[e1, e2, e3, e4]!r}")
-        p1, p2, p3, p4 = _smf_float(e1, m1), _smf_float(e2, m2), _smf_float(e3, m3), _smf_float(e4, m4)
-        q1, q2, q3, q4 = 1.0 - p1, 1.0 - p2, 1.0 - p3, 1.0 - p4
-        a = (p1 * p2, p1 * q2, q1 * p2, q1 * q2)
-        t = self._tau
-        num = 0.0
-        for i, b in enumerate((p3 * p4, p3 * q4, q3 * p4, q3 * q4)):
-            row = 4 * i
-            num += b * (t[row] * a[0] + t[row + 1] * a[1] + t[row + 2] * a[2] + t[row + 3] * a[3])
+        m1, m2, m3, m4 = self._m
+        smf = _smf_float  # μ_P(e_j) of (5)
+        p1 = smf(e1, m1)
+        p2 = smf(e2, m2)
+        p3 = smf(e3, m3)
+        p4 = smf(e4, m4)
+        q1 = 1.0 - p1
+        q2 = 1.0 - p2
+        q3 = 1.0 - p3
+        q4 = 1.0 - p4
+        a0 = p1 * p2  # (e1, e2) labels PP, PN, NP, NN
+        a1 = p1 * q2
+        a2 = q1 * p2
+        a3 = q1 * q2
+        (t0, t1, t2, t3, t4, t5, t6, t7, t8, t9, t10, t11, t12, t13, t14, t15) = self._tau
+        num = 0.0 + p3 * p4 * (t0 * a0 + t1 * a1 + t2 * a2 + t3 * a3)  # (e3, e4) = PP: rules 1-4
+        num = num + p3 * q4 * (t4 * a0 + t5 * a1 + t6 * a2 + t7 * a3)  # PN: rules 5-8
+        num = num + q3 * p4 * (t8 * a0 + t9 * a1 + t10 * a2 + t11 * a3)  # NP: rules 9-12
+        num = num + q3 * q4 * (t12 * a0 + t13 * a1 + t14 * a2 + t15 * a3)  # NN: rules 13-16
         den = (p1 + q1) * (p2 + q2) * (p3 + q3) * (p4 + q4)  # Σμ of (6), = 1 up to rounding
         return num / den
 

@@ -60,6 +60,21 @@ class TwmrParams:
     def __post_init__(self):
         self.validate()
 
+    def __setattr__(self, name, value):
+        # The derived constants a, c and m_p + m_w are cached (the sampled hardware models evaluate
+        # (1)–(2) several times per sample); any assignment forgets them.
+        object.__setattr__(self, name, value)
+        self.__dict__.pop("_derived", None)
+
+    def _constant(self, key: str, compute) -> float:
+        cache = self.__dict__.get("_derived")
+        if cache is None:
+            cache = self.__dict__["_derived"] = {}
+        value = cache.get(key)
+        if value is None:
+            value = cache[key] = compute()
+        return value
+
     def validate(self) -> "TwmrParams":
         """Check every field (also after YAML loading, which sets fields one by one); returns self."""
         for f in dataclasses.fields(self):
@@ -72,6 +87,9 @@ class TwmrParams:
     @property
     def a(self) -> float:
         """a = m_w + m_p + I_w / r² [kg], the wheel-coordinate mass (+ J_refl/r² when set)."""
+        return self._constant("a", self._a)
+
+    def _a(self) -> float:
         a = self.wheel_mass + self.pendulum_mass + self.wheel_inertia / self.wheel_radius**2
         if self.reflected_rotor_inertia:
             a += self.reflected_rotor_inertia / self.wheel_radius**2
@@ -80,6 +98,9 @@ class TwmrParams:
     @property
     def c(self) -> float:
         """c = I_p + m_p l² [kg·m²], the body inertia about the axle (+ J_refl when set)."""
+        return self._constant("c", self._c)
+
+    def _c(self) -> float:
         c = self.pendulum_inertia + self.pendulum_mass * self.com_distance**2
         if self.reflected_rotor_inertia:
             c += self.reflected_rotor_inertia
@@ -95,7 +116,7 @@ class TwmrParams:
     @property
     def total_mass(self) -> float:
         """m_p + m_w [kg]."""
-        return self.wheel_mass + self.pendulum_mass
+        return self._constant("total_mass", lambda: self.wheel_mass + self.pendulum_mass)
 
     def max_slope(self) -> float:
         """The steepest slope φ [rad] with an equilibrium: r sinφ (m_p+m_w)/(m_p l) ≤ 1, from (11)."""

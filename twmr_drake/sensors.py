@@ -275,19 +275,27 @@ def encoder_counts(params: TwmrParams, config: EncoderConfig, position, angle) -
 
 def adc_code(config: AdcConfig, voltage: float) -> float:
     """The ADC code of a voltage [V]: floor(V·2^bits/V_ref), clipped to 0 … 2^bits − 1."""
-    c = voltage * config.full_scale / config.reference_voltage
-    if config.quantize:
-        c = float(math.floor(c))
-    if config.clip:
-        c = min(max(c, 0.0), float(config.full_scale - 1))
-    return c
+    return _adc_code(voltage, config.full_scale, config.reference_voltage, config.quantize, config.clip)
 
 
 def adc_voltage(config: AdcConfig, code: float) -> float:
     """The voltage [V] the firmware reconstructs from a code (mid-step when quantized)."""
-    if config.quantize:
-        return (code + 0.5) * config.reference_voltage / config.full_scale
-    return code * config.reference_voltage / config.full_scale
+    return _adc_voltage(code, config.full_scale, config.reference_voltage, config.quantize)
+
+
+def _adc_code(voltage, full_scale: int, reference_voltage: float, quantize: bool, clip: bool) -> float:
+    c = voltage * full_scale / reference_voltage
+    if quantize:
+        c = float(math.floor(c))
+    if clip:
+        c = min(max(c, 0.0), float(full_scale - 1))
+    return c
+
+
+def _adc_voltage(code, full_scale: int, reference_voltage: float, quantize: bool) -> float:
+    if quantize:
+        return (code + 0.5) * reference_voltage / full_scale
+    return code * reference_voltage / full_scale
 
 
 # ----------------------------------------------------------------------------- noise
@@ -344,6 +352,9 @@ class AnalogChannel:
         sigma = float(noise_density) * math.sqrt(bandwidth) if noise else 0.0
         self.sigma = sigma  # stationary std of the sampled noise [sensor unit]
         self.innovation = sigma * math.sqrt(1.0 - self.phi * self.phi)
+        # The ADC's figures, read once (code() and value() run at every sample).
+        self._adc_args = (adc.full_scale, float(adc.reference_voltage), bool(adc.quantize))
+        self._clip = bool(adc.clip)
 
     def reading(self, u, u_prev, y_prev, w_prev, eps, first: bool):
         """(reading [sensor unit], filtered signal y_k, filtered noise w_k) for the true value u [sensor unit]."""
@@ -361,12 +372,12 @@ class AnalogChannel:
         return value, y, w
 
     def code(self, value) -> float:
-        """The ADC code of a reading [sensor unit]."""
-        return adc_code(self.adc, self.zero_voltage + self.sensitivity * value)
+        """The ADC code of a reading [sensor unit] (:func:`adc_code` of V₀ + S·value)."""
+        return _adc_code(self.zero_voltage + self.sensitivity * value, *self._adc_args, self._clip)
 
     def value(self, code) -> float:
-        """The reading [sensor unit] the firmware reconstructs from a code."""
-        return (adc_voltage(self.adc, code) - self.zero_voltage) / self.sensitivity
+        """The reading [sensor unit] the firmware reconstructs from a code (:func:`adc_voltage`)."""
+        return (_adc_voltage(code, *self._adc_args) - self.zero_voltage) / self.sensitivity
 
 
 # ----------------------------------------------------------------------------- the sensor suite

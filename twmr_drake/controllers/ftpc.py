@@ -41,7 +41,9 @@ Inner balancing loop, on z = [θ − θ_r − θ_d, θ̇, ẋ] (θ_r = 0 on flat
 * or a :class:`~twmr_drake.pdc.PdcDesign`, the two-rule T–S PDC u = −Σ h_i(θ) K_i z with K_i from
   LMIs (:func:`twmr_drake.pdc.design_pdc`).
 
-Everything is scalar-generic (float, AutoDiffXd; Expression through ``if_then_else``).
+Everything is scalar-generic (float, AutoDiffXd; Expression through ``if_then_else``).  The float
+controller (T == float) evaluates the same numbers with Python floats and only the ≤ 4 rules that can
+fire (:func:`float_lean_angle_function`, :func:`float_balancing_function`), to the last bit.
 """
 
 from __future__ import annotations
@@ -65,6 +67,8 @@ __all__ = [
     "triangular_memberships",
     "LeanAngleMap",
     "LinearBalancing",
+    "float_lean_angle_function",
+    "float_balancing_function",
     "FtpcController",
     "FtpcController_",
 ]
@@ -236,6 +240,151 @@ class LinearBalancing:
         return -(self.k_theta * z[0] + self.k_omega * z[1] + self.k_v * z[2])
 
 
+# ---------------------------------------------------------------------------------------------
+# float fast paths (T == float): the same numbers as LeanAngleMap.lean_angle and the balancing
+# laws' torque, computed with Python floats and only the rules that can fire
+# ---------------------------------------------------------------------------------------------
+#: Output position o + 3 (0 … 6) of rule (i_e, i_v) by the sum of the input positions i_e + i_v + 6
+#: (0 … 12): FTPC_RULE_TABLE depends on that sum only.
+_OUTPUT_BY_SUM = tuple(int(FTPC_RULE_TABLE[min(k, 6), k - min(k, 6)]) + 3 for k in range(13))
+assert all(_OUTPUT_BY_SUM[ie + iv] == FTPC_RULE_TABLE[ie, iv] + 3 for ie in range(7) for iv in range(7))
+
+
+def _clip01(x: float) -> float:
+    """``scalar.clip(x, 0.0, 1.0)`` for a float: min_(max_(x, 0), 1) with the same comparisons."""
+    x = x if x > 0.0 else 0.0
+    return x if x < 1.0 else 1.0
+
+
+def _adjacent_memberships(z: float) -> tuple[int, float, float]:
+    """The two labels of :func:`triangular_memberships` that can be nonzero at ``z`` (label spacings).
+
+    Parameters
+    ----------
+    z : float
+        The input in label spacings (value · 3/half_range), not NaN.
+
+    Returns
+    -------
+    position : int
+        Position 0 … 5 of the lower label (NB … PM); the other is position + 1.
+    mu_lower, mu_upper : float
+        Their memberships, each by the expression ``triangular_memberships`` uses for that label.
+
+    Notes
+    -----
+    Exact: the triangle of label i (−2 … 2) is 1 − |z − i| clipped, and |z − i| ≥ 1 (so the
+    computed z − i is ≥ 1 in magnitude too: rounding is monotonic and 1 is a float) except for
+    i = ⌊z⌋ and ⌊z⌋ + 1; the NB shoulder −2 − z is ≤ 0 for z ≥ −2 and the PB shoulder z − 2 is
+    ≤ 0 for z ≤ 2.  Every other label is therefore exactly 0.0, as in the 7-vector.
+    """
+    if z < -2.0:  # NB, NM (z = −∞ too)
+        return 0, _clip01(-2.0 - z), _clip01(1.0 - abs(z - -2.0))
+    if z >= 2.0:  # PM, PB (z = +∞ too)
+        return 5, _clip01(1.0 - abs(z - 2.0)), _clip01(z - 2.0)
+    i = math.floor(z)  # −2 … 1: the inner labels i and i + 1
+    return i + 3, _clip01(1.0 - abs(z - float(i))), _clip01(1.0 - abs(z - float(i + 1)))
+
+
+def float_lean_angle_function(lean_map: LeanAngleMap):
+    """θ_d = F(e, v) of ``lean_map`` as a closure over Python floats (the controller's hot path).
+
+    Parameters
+    ----------
+    lean_map : LeanAngleMap
+
+    Returns
+    -------
+    callable
+        ``lean(position_error, velocity) -> float`` for finite floats, equal to
+        ``lean_map.lean_angle(position_error, velocity)`` to the last bit.
+
+    Notes
+    -----
+    Why it is exact: the zero region and the scaling to label spacings are the same expressions.
+    Each input has at most two adjacent nonzero labels (:func:`_adjacent_memberships`, computed
+    by the same formulas), so at most the 4 rules on them have a nonzero firing strength: a rule
+    with a zero strength adds max(W_o, 0) = W_o to min/max aggregation, and a term 0·y = ±0 to the
+    product sums, which changes no sum (x + ±0 = x, 0.0 + −0.0 = 0.0).  The fired rules are taken
+    in the generic order (e-major, v-minor for the product sums; ascending output label for the
+    centroid), so every rounding happens as in the 49-rule loops.
+    """
+    e_scale = 3.0 / lean_map.position_range  # triangular_memberships: value * (3.0 / half_range)
+    v_scale = 3.0 / lean_map.velocity_range
+    y = lean_map.output_singletons.tolist()
+    out = _OUTPUT_BY_SUM
+    position_input = lean_map.position_input  # the zero region (floats in, floats out)
+
+    if lean_map.inference == "product":
+        def lean(position_error, velocity):
+            ie, me0, me1 = _adjacent_memberships(position_input(position_error) * e_scale)
+            iv, mv0, mv1 = _adjacent_memberships(velocity * v_scale)
+            k = ie + iv
+            # Rules (ie, iv), (ie, iv+1), (ie+1, iv), (ie+1, iv+1): the generic e-major order.
+            w = me0 * mv0
+            num = 0.0 + w * y[out[k]]
+            den = 0.0 + w
+            w = me0 * mv1
+            num = num + w * y[out[k + 1]]
+            den = den + w
+            w = me1 * mv0
+            num = num + w * y[out[k + 1]]
+            den = den + w
+            w = me1 * mv1
+            num = num + w * y[out[k + 2]]
+            den = den + w
+            return num / den
+
+        return lean
+
+    def lean(position_error, velocity):
+        ie, me0, me1 = _adjacent_memberships(position_input(position_error) * e_scale)
+        iv, mv0, mv1 = _adjacent_memberships(velocity * v_scale)
+        k = ie + iv
+        # min for AND (scalar.min_: a if a < b else b), max aggregation per output label.
+        aggregated = [0.0] * 7
+        for o, w in ((out[k], me0 if me0 < mv0 else mv0), (out[k + 1], me0 if me0 < mv1 else mv1),
+                     (out[k + 1], me1 if me1 < mv0 else mv0), (out[k + 2], me1 if me1 < mv1 else mv1)):
+            a = aggregated[o]
+            aggregated[o] = a if a > w else w
+        # Centroid over the output labels in ascending order; the others have W_o = 0.
+        num = 0.0
+        den = 0.0
+        for o in range(out[k + 2], out[k] + 1):  # out[] decreases with the sum of the positions
+            a = aggregated[o]
+            num = num + a * y[o]
+            den = den + a
+        return num / den
+
+    return lean
+
+
+def float_balancing_function(balancing):
+    """The inner loop's torque as a closure over Python floats, or None to use the generic path.
+
+    Parameters
+    ----------
+    balancing : LinearBalancing or PdcDesign
+
+    Returns
+    -------
+    callable or None
+        ``balance(z0, z1, z2, theta) -> float`` for finite floats, z = [θ − θ_r − θ_d, θ̇, ẋ],
+        equal to ``balancing.torque(z, theta)`` to the last bit (the same operations in the same
+        order, with the gains as floats) for :class:`LinearBalancing`; None for a
+        :class:`~twmr_drake.pdc.PdcDesign`, whose memberships are :func:`~twmr_drake.pdc.pdc_memberships`
+        (written once, there) and run on the generic path.
+    """
+    if isinstance(balancing, LinearBalancing):
+        kt, kw, kv = balancing.k_theta, balancing.k_omega, balancing.k_v
+
+        def balance(z0, z1, z2, theta):
+            return -(kt * z0 + kw * z1 + kv * z2)
+
+        return balance
+    return None
+
+
 @TemplateSystem.define("FtpcController_")
 def FtpcController_(T):
 
@@ -288,6 +437,24 @@ def FtpcController_(T):
             theta_d = self.lean_map.lean_angle(error[0], state[1])
             z = [error[2] - theta_d, state[3], state[1]]
             return self.balancing.torque(z, state[2])
+
+        def _make_float_law(self):
+            generic = SampledControllerMixin._make_float_law(self)  # _law on numpy float arrays
+            balance = float_balancing_function(self.balancing)
+            if balance is None:
+                return generic
+            lean = float_lean_angle_function(self.lean_map)
+
+            def law(state, reference):
+                x, v, th, w = state
+                e = x - reference[0]
+                e_th = th - reference[2]
+                check = e + v + e_th + w + th
+                if check - check != 0.0:  # a NaN or an infinity somewhere: the generic law, rarely
+                    return generic(state, reference)
+                return balance(e_th - lean(e, v), w, v, th)
+
+            return law
 
     return Impl
 

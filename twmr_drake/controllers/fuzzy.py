@@ -45,6 +45,18 @@ def FuzzyController_(T):
         def _law(self, error, state, reference):
             return self.rule_base.torque(error)
 
+        def _make_float_law(self):
+            # rule_base.torque dispatches a float (4,) error to torque_float; call it directly with
+            # the Python-float errors (the same subtractions as state − reference in numpy).
+            torque = self.rule_base.torque_float
+
+            def law(state, reference):
+                x, v, th, w = state
+                x_r, v_r, th_r, w_r = reference
+                return torque(x - x_r, v - v_r, th - th_r, w - w_r)
+
+            return law
+
     return Impl
 
 

@@ -8,7 +8,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from .base import SampledControllerMixin
 
-__all__ = ["LinearController", "LinearController_", "validate_gains"]
+__all__ = ["LinearController", "LinearController_", "linear_float_law", "validate_gains"]
 
 
 def validate_gains(owner: str, gains) -> np.ndarray:
@@ -23,6 +23,30 @@ def validate_gains(owner: str, gains) -> np.ndarray:
         raise ValueError(f"{owner}: gains must be finite, got {k.tolist()}")
     k.setflags(write=False)
     return k
+
+
+def linear_float_law(gains):
+    """u = −kᵀ(state − reference) [N·m] as a closure over Python floats (the float hot path).
+
+    Parameters
+    ----------
+    gains : sequence of 4 floats
+        k, as validated by :func:`validate_gains`.
+
+    Returns
+    -------
+    callable
+        ``law(state, reference) -> float`` for lists of 4 floats.  The products and sums are those
+        of ``LinearController_._law``, in the same order, so the value is bit-identical.
+    """
+    k0, k1, k2, k3 = (float(v) for v in gains)
+
+    def law(state, reference):
+        x, v, th, w = state
+        x_r, v_r, th_r, w_r = reference
+        return -(k0 * (x - x_r) + k1 * (v - v_r) + k2 * (th - th_r) + k3 * (w - w_r))
+
+    return law
 
 
 @TemplateSystem.define("LinearController_")
@@ -61,6 +85,9 @@ def LinearController_(T):
         def _law(self, error, state, reference):
             k = self.gains
             return -(k[0] * error[0] + k[1] * error[1] + k[2] * error[2] + k[3] * error[3])
+
+        def _make_float_law(self):
+            return linear_float_law(self.gains)
 
     return Impl
 

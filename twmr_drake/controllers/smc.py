@@ -34,7 +34,9 @@ Parameter sets:
   k = [−10, −13.2218, −35.3382, −3.4504], i.e. α = k₂/k₄, λ_θ = k₃/k₄, λ_x = k₁/k₂; it settles in
   about 3.5 s: the slow Fig. 12 response comes from the surface, not from SMC as such.
 
-Scalar-generic (float, AutoDiffXd; Expression through ``if_then_else``).
+Scalar-generic (float, AutoDiffXd; Expression through ``if_then_else``); the float controller uses
+:func:`smc_float_law`, the same numbers with Python floats (the model terms are still computed by
+:mod:`twmr_drake.dynamics`).
 """
 
 from __future__ import annotations
@@ -54,6 +56,7 @@ __all__ = [
     "alpha_limit",
     "surface_from_lqr_gains",
     "validate_smc_parameters",
+    "smc_float_law",
     "SmcController",
     "SmcController_",
 ]
@@ -125,6 +128,59 @@ def surface_from_lqr_gains(gains=PAPER_LQR_GAINS) -> dict:
     if k[3] == 0.0 or k[1] == 0.0:
         raise ValueError(f"surface_from_lqr_gains: k2 and k4 must be nonzero to normalize the surface, got {k.tolist()}")
     return dict(lambda_theta=float(k[2] / k[3]), lambda_x=float(k[0] / k[1]), alpha=float(k[1] / k[3]))
+
+
+def smc_float_law(params: TwmrParams, slope: float, lambda_theta: float, lambda_x: float, alpha: float,
+                  reaching_gain: float, switching_gain: float, boundary_layer: float, generic=None):
+    """The coupled-SMC law (``SmcController_._law``) as a closure over Python floats (the hot path).
+
+    Parameters
+    ----------
+    params : TwmrParams
+        The controller's model.
+    slope : float
+        φ [rad] of the model.
+    lambda_theta, lambda_x, alpha, reaching_gain, switching_gain, boundary_layer : float
+        The validated SMC parameters.
+    generic : callable, optional
+        ``generic(state, reference)``, used when θ is infinite or NaN (``math.sin`` raises on ±∞
+        where ``pydrake.math.sin`` gives NaN); None raises ``math.sin``'s ValueError there.
+
+    Returns
+    -------
+    callable
+        ``law(state, reference) -> float`` for lists of 4 floats.
+
+    Notes
+    -----
+    The model terms are :func:`dynamics.accelerations` (u = 0, no push) and
+    :func:`dynamics.input_gains` themselves, called with Python floats (their float path: ``math``
+    functions, the C library's, as ``pydrake.math`` on numpy scalars), so the dynamics stay written
+    once and the numbers are the generic law's; only the surface and the reaching law are written
+    out over locals.
+    """
+    lt, a_s, ks, eta, phi = lambda_theta, alpha, reaching_gain, switching_gain, boundary_layer
+    lx = lambda_x
+    accelerations, input_gains = dynamics.accelerations, dynamics.input_gains
+
+    def law(state, reference):
+        x, v, th, w = state
+        if th - th != 0.0 and generic is not None:  # θ = ±∞ or NaN: the generic law, rarely
+            return generic(state, reference)
+        e1 = x - reference[0]
+        e2 = v - reference[1]
+        e3 = th - reference[2]
+        e4 = w - reference[3]
+        f1, f2 = accelerations(params, v, th, w, 0.0, 0.0, slope)
+        g1, g2 = input_gains(params, th, slope)
+        s = e4 + lt * e3 + a_s * (e2 + lx * e1)
+        sat = s / phi
+        sat = sat if sat > -1.0 else -1.0  # scalar.clip(s/Φ, −1, 1) = min_(max_(·, −1), 1)
+        sat = sat if sat < 1.0 else 1.0
+        numerator = f2 + a_s * f1 + lt * w + a_s * lx * e2 + ks * s + eta * sat
+        return -numerator / (g2 + a_s * g1)
+
+    return law
 
 
 @TemplateSystem.define("SmcController_")
@@ -224,6 +280,11 @@ def SmcController_(T):
 
         def _surface(self, e):
             return e[3] + self.lambda_theta * e[2] + self.alpha * (e[1] + self.lambda_x * e[0])
+
+        def _make_float_law(self):
+            return smc_float_law(self.params, self.slope, self.lambda_theta, self.lambda_x, self.alpha,
+                                 self.reaching_gain, self.switching_gain, self.boundary_layer,
+                                 generic=SampledControllerMixin._make_float_law(self))
 
         def _law(self, error, state, reference):
             velocity, angle, rate = state[1], state[2], state[3]
