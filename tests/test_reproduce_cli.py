@@ -171,14 +171,29 @@ def test_bench_json(capsys):
     code, out, err = run_cli(["bench", "--only", "fig7", "--repeats", "1", "--json"], capsys)
     assert code == 0
     data = _strict_json(out)  # only the JSON object on stdout
-    assert set(data) == {"reference_rtf", "experiments"}
+    assert set(data) == {"reference_rtf", "references", "experiments"}
     assert isinstance(data["reference_rtf"], float) and data["reference_rtf"] > 0
+    assert data["references"] == {"1e-06": data["reference_rtf"]}  # the nominal profile's accuracy only
     assert isinstance(data["experiments"], list) and len(data["experiments"]) == 1
     row = data["experiments"][0]
-    assert set(row) == {"name", "profile", "rtf", "ratio_to_reference"}
-    assert row["name"] == "fig7" and row["profile"] == "nominal"
+    assert set(row) == {"name", "profile", "rtf", "accuracy", "ratio_to_reference"}
+    assert row["name"] == "fig7" and row["profile"] == "nominal" and row["accuracy"] == 1e-6
     assert isinstance(row["rtf"], float) and isinstance(row["ratio_to_reference"], float)
     assert row["ratio_to_reference"] == pytest.approx(row["rtf"] / data["reference_rtf"])
+
+
+def test_bench_hardware_floor_replays_the_same_run(capsys):
+    """--floor: the hardware run with its Python model replayed follows the recorded trajectory (checked
+    inside) and is at least as fast; each ratio is to the reference at the row's own accuracy."""
+    code, out, _ = run_cli(["bench", "--only", "fig13", "--profile", "hardware", "--repeats", "1", "--floor",
+                            "--json"], capsys)
+    assert code == 0
+    data = _strict_json(out)
+    assert set(data["references"]) == {"1e-05", "1e-06"}
+    (row,) = data["experiments"]
+    assert row["profile"] == "hardware" and row["accuracy"] == 1e-5
+    assert row["ratio_to_reference"] == pytest.approx(row["rtf"] / data["references"]["1e-05"])
+    assert row["floor_rtf"] > 0 and 0.0 <= row["model_share"] < 1.0
 
 
 def test_bench_skips_fig18(capsys):

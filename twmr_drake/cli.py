@@ -156,6 +156,9 @@ def _add_bench(sub):
     p.add_argument("--profile", action="append", default=None, metavar="P", help="model profile (repeatable)")
     p.add_argument("--repeats", type=int, default=3, help="best of N runs (default 3)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--floor", action="store_true",
+                   help="also run each hardware diagram with its Python sampled model replayed at no cost "
+                        "(what that model costs, and the ceiling of speeding it up)")
     p.add_argument("--roa", action="store_true",
                    help="measure the fast many-loop evaluator against Drake's MonteCarloSimulation instead")
     p.add_argument("--samples", type=int, default=20000, help="--roa: trajectories for the fast evaluator")
@@ -187,7 +190,7 @@ def _run_bench(args) -> int:
                   f"outcomes agree: {r['outcomes_agree']}")
         return 0
     out = run_bench(tuple(args.only or PAPER_EXPERIMENTS), profiles=_profiles(args), repeats=args.repeats,
-                    progress=(lambda s: None) if args.json else print)
+                    floor=args.floor, progress=(lambda s: None) if args.json else print)
     if args.json:
         print(json.dumps(out, indent=2))
     return 0

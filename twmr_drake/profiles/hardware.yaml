@@ -14,8 +14,10 @@
 #       --only fig8,fig9,fig10,fig11,fig12,fig13,fig15,fig16,fig17`, started from this profile, found
 #      nothing better in 154 candidates: these values are its choice (best mean score over sensor-noise
 #      seeds 0, 1, 2), i.e. the profile is a fixed point of that command.
-# Under it fig10, fig11, fig12, fig13, fig15, fig16 agree for each of the three noise seeds; fig8, fig9
-# and fig17 are NOT reproduced by any candidate of the searches (evidence: calibration.md of run 3).
+# Under it (searches run at integrator accuracy 1e-6) fig10, fig11, fig12, fig13, fig15, fig16 agree for
+# each of the three noise seeds; fig8, fig9 and fig17 are NOT reproduced by any candidate of the searches
+# (evidence: calibration.md of run 3).  At the profile's own accuracy 1e-5 (integrator_accuracy below)
+# the same holds except fig12 for seed 2 (settles at 39.1 s): fig12 is marginal at any tolerance.
 # "was" = the first-guess value (which agreed with fig10, fig13 only).  Not searched: the computation
 # delay (stays off: a one-sample delay made the FLC of fig8 fall at 7.5 s and still did not make fig9
 # fall), rotor inertia, current limit, the datasheet/paper figures.  The values are the searches' own,
