@@ -9,7 +9,7 @@ measured at each integrator accuracy the profiles use, and every row is compared
 
 Where a hardware-profile run spends its time (measured on fig8, 2 cores, pydrake 1.51; ``--floor``
 and py-spy): per 10 ms sample about 1.35 RK3 steps and 4.4 derivative evaluations of ~11 µs each
-(the plant and the drive train are C++ ``SymbolicVectorSystem``\ s; Drake copies a system's symbolic
+(the plant and the drive train are C++ ``SymbolicVectorSystem`` systems; Drake copies a system's symbolic
 environment at every evaluation, and the stateless drive-train law needs a dummy state, because
 Drake 1.51 aborts on a stateless one in a continuous diagram), the one Python evaluation of the
 sampled hardware model (sensors, estimator, drive-train logic: 23–36 % of the run), the controller's
