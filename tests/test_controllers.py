@@ -321,7 +321,7 @@ RB = FuzzyRuleBase.from_gains(K_EXP, RANGES)
 @pytest.mark.parametrize("kind", ["linear", "fuzzy"])
 def test_bad_sampling_parameters_raise(kind, kwargs, exc, match):
     cls_name = "LinearController" if kind == "linear" else "FuzzyController"
-    with pytest.raises(exc, match=f"{cls_name}: {match}"):
+    with pytest.raises(exc, match=rf"{cls_name}\.{match}"):
         if kind == "linear":
             LinearController(K_LQR, **kwargs)
         else:

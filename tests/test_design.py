@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from twmr_drake import TwmrParams, TwmrPlant, design_lqr, equilibrium, linearize
+from twmr_drake import TwmrPlant, design_lqr, equilibrium, linearize
 from twmr_drake.design import equilibrium_state, lqr, zoh_discretize
 
 

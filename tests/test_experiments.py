@@ -1,14 +1,12 @@
 """Metrics of a run, the judges of the paper's experiments, Fig. 18's study and the report's analysis."""
 
-import math
-
 import numpy as np
 import pytest
 
 from twmr_drake.experiments import (BAND, EXPERIMENTS, equivalent_gain_study, judge, standard_metrics,
                                     target_position)
 from twmr_drake.report import PAPER_EXPERIMENTS, explain, run_experiment, slow_mode
-from twmr_drake.scenarios import Fuzzy, Linear, Push, Scenario, Trajectory, builtin_scenario
+from twmr_drake.scenarios import Fuzzy, Push, Scenario, Trajectory, builtin_scenario
 from twmr_drake.simulate import SimulationResult
 
 K_EXP = [-10.0, -0.5, -35.0, -1.5]

@@ -11,7 +11,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from twmr_drake import logs
 from twmr_drake.logs import (CHANNELS, JsonDecoderFactory, JsonSchemaError, SCHEMAS, read_attachments, read_mcap,
                              read_metadata, simulation_arrays, validate_json, write_mcap)
 from twmr_drake.scenarios import (Fuzzy, Linear, ModifiedTrajectory, Push, Regulation, Scenario, dump_scenario,

@@ -238,8 +238,8 @@ def test_robust_to_20_percent_mass_error(params, scale):
     (dict(switching_gain=-0.1), "switching_gain"),
     (dict(boundary_layer=0.0), "boundary_layer Phi must be > 0"),
     (dict(lambda_theta=float("nan")), "lambda_theta must be finite"),
-    (dict(alpha=True), "alpha must be a real number"),
-    (dict(alpha="one"), "alpha must be a real number"),
+    (dict(alpha=True), "alpha must be a number"),
+    (dict(alpha="one"), "alpha must be a number"),
     (dict(period=-0.01), "period"),
 ])
 def test_rejects_bad_parameters(kwargs, match):

@@ -100,7 +100,7 @@ from pydrake.symbolic import Expression, MakeVectorVariable
 from pydrake.systems.primitives import SymbolicVectorSystem
 
 from . import dynamics, scalar
-from .params import ResistanceModel, TwmrParams
+from .params import ResistanceModel, TwmrParams, validate_positive
 
 __all__ = [
     "DRIVE_MEMORY_FIELDS",
@@ -180,14 +180,7 @@ class GearboxConfig:
 
 
 def _check(name, value, *, owner="MotorConfig", positive=False):
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{owner}.{name} must be a number, got {value!r}") from None
-    if not math.isfinite(v) or v < 0 or (positive and v == 0):
-        kind = "positive" if positive else "non-negative"
-        raise ValueError(f"{owner}.{name} must be {kind} and finite, got {value!r}")
-    return v
+    return validate_positive(owner, name, value, allow_zero=not positive)
 
 
 # ----------------------------------------------------------------------------- friction and coupling

@@ -18,7 +18,6 @@ no cost (:func:`hardware_floor_rtf`) the diagrams run at about 100–150× real 
 ceiling of speeding up the Python model, set by the C++ parts.
 """
 
-import math
 import time
 from typing import Optional
 

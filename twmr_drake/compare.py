@@ -11,14 +11,10 @@ Tasks: ``tilt`` (regulation from θ₀ = 0.1 rad), ``push`` (a 10 N, 0.1 s push 
 of θ_r, for the rest of the run.
 """
 
-import copy
-import dataclasses
 import json
-import math
 from pathlib import Path
 from typing import Callable
 
-import numpy as np
 
 from . import metrics as m
 from .scenarios import (PAPER_EXPERIMENT_GAINS, Ftpc, Fuzzy, Linear, ModifiedTrajectory, Push, Regulation, Scenario,

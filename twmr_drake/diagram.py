@@ -13,7 +13,6 @@ The measurement and actuator stages are pass-throughs in the nominal model; the 
 like the figure above.
 """
 
-import math
 from dataclasses import dataclass, field
 from typing import Optional
 

@@ -36,7 +36,6 @@ t_k for the period that starts.
 """
 
 import copy
-import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,7 +44,7 @@ from typing import Optional
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.systems.framework import InputPort, OutputPort
-from pydrake.systems.primitives import (ConstantVectorSource, Demultiplexer, MatrixGain, Multiplexer, PassThrough,
+from pydrake.systems.primitives import (ConstantVectorSource, MatrixGain, Multiplexer, PassThrough,
                                         VectorLogSink)
 
 from .actuator import DRIVE_MEMORY_FIELDS, DrivetrainLogic, GearboxConfig, MotorConfig, make_drivetrain_output

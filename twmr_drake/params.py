@@ -5,6 +5,8 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from . import scalar
 
 __all__ = ["TwmrParams", "ResistanceModel", "validate_positive", "validate_finite"]
@@ -13,12 +15,21 @@ __all__ = ["TwmrParams", "ResistanceModel", "validate_positive", "validate_finit
 _OPTIONAL_ZERO_FIELDS = frozenset({"reflected_rotor_inertia"})
 
 
-def validate_finite(owner: str, name: str, value) -> float:
-    """Return ``value`` as float, or raise ValueError naming ``owner.name`` if not finite."""
+def _number(owner: str, name: str, value) -> float:
+    if isinstance(value, (bool, np.bool_)):  # float(True) is 1.0: a flag where a number belongs is a mistake
+        raise ValueError(f"{owner}.{name} must be a number, got {value!r}")
     try:
-        v = float(value)
+        return float(value)
     except (TypeError, ValueError):
         raise ValueError(f"{owner}.{name} must be a number, got {value!r}") from None
+
+
+def validate_finite(owner: str, name: str, value) -> float:
+    """Return ``value`` as float, or raise ValueError naming ``owner.name`` if not a finite number.
+
+    The package's one number check (parameters, sensor and drive-train figures, controller settings).
+    """
+    v = _number(owner, name, value)
     if not math.isfinite(v):
         raise ValueError(f"{owner}.{name} must be finite, got {value!r}")
     return v
@@ -26,10 +37,7 @@ def validate_finite(owner: str, name: str, value) -> float:
 
 def validate_positive(owner: str, name: str, value, *, allow_zero: bool = False) -> float:
     """Return ``value`` as float, or raise ValueError naming ``owner.name`` if not (strictly) positive."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{owner}.{name} must be a number, got {value!r}") from None
+    v = _number(owner, name, value)
     if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
         kind = "non-negative" if allow_zero else "positive"
         raise ValueError(f"{owner}.{name} must be {kind} and finite, got {value!r}")

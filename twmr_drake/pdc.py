@@ -67,7 +67,7 @@ import numpy as np
 from pydrake.solvers import ClarabelSolver, CsdpSolver, MathematicalProgram
 
 from . import dynamics, scalar
-from .params import TwmrParams
+from .params import TwmrParams, validate_positive
 
 __all__ = [
     "PDC_STATE_NAMES",
@@ -265,13 +265,7 @@ def _positive_vector(name: str, value, size: int) -> np.ndarray:
 
 
 def _nonnegative(name: str, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"design_pdc: {name} must be a number, got {value!r}") from None
-    if not math.isfinite(v) or v < 0:
-        raise ValueError(f"design_pdc: {name} must be finite and >= 0, got {value!r}")
-    return v
+    return validate_positive("design_pdc", name, value, allow_zero=True)
 
 
 def design_pdc(params: TwmrParams | None = None, *, theta_m: float = DEFAULT_SECTOR_ANGLE,

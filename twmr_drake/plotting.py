@@ -1,12 +1,9 @@
 """Figures in the paper's layout: x, ẋ, θ, θ̇ and u against time, with references and events."""
 
-import math
-
 import matplotlib
 
 matplotlib.use("Agg")  # files only; notebooks may switch back with %matplotlib inline
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 
 __all__ = ["plot_result", "plot_equivalent_gains", "plot_overlay"]
 

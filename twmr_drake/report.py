@@ -9,7 +9,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from .design import linearize, zoh_discretize
-from .experiments import EXPERIMENTS, equivalent_gain_study, judge
+from .experiments import EXPERIMENTS, equivalent_gain_study
 from .scenarios import Fuzzy, Linear, Scenario, builtin_scenario, dump_scenario
 
 __all__ = ["PAPER_EXPERIMENTS", "PROFILES", "scenario_for", "run_experiment", "reproduce", "slow_mode", "explain"]

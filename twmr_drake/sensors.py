@@ -88,7 +88,7 @@ from pydrake.systems.primitives import Demultiplexer, Multiplexer, ZeroOrderHold
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from . import dynamics
-from .params import ResistanceModel, TwmrParams
+from .params import ResistanceModel, TwmrParams, validate_finite, validate_positive
 
 __all__ = [
     "STANDARD_GRAVITY",
@@ -176,7 +176,7 @@ class GyroConfig:
         for name in ("range_dps", "sensitivity", "lowpass_cutoff"):
             _positive("GyroConfig", name, getattr(self, name))
         _nonnegative("GyroConfig", "noise_density", self.noise_density)
-        _finite("GyroConfig", "bias", self.bias)
+        validate_finite("GyroConfig", "bias", self.bias)
         return self
 
 
@@ -217,35 +217,19 @@ class ImuConfig:
         return self
 
 
-def _finite(owner, name, value):
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{owner}.{name} must be a number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{owner}.{name} must be finite, got {value!r}")
-    return v
-
-
 def _positive(owner, name, value):
-    v = _finite(owner, name, value)
-    if v <= 0:
-        raise ValueError(f"{owner}.{name} must be positive, got {value!r}")
-    return v
+    return validate_positive(owner, name, value)
 
 
 def _nonnegative(owner, name, value):
-    v = _finite(owner, name, value)
-    if v < 0:
-        raise ValueError(f"{owner}.{name} must be non-negative, got {value!r}")
-    return v
+    return validate_positive(owner, name, value, allow_zero=True)
 
 
 def _finite_list(owner, name, value, n):
     if len(value) != n:
         raise ValueError(f"{owner}.{name} must have {n} entries, got {value!r}")
     for v in value:
-        _finite(owner, name, v)
+        validate_finite(owner, name, v)
 
 
 # ----------------------------------------------------------------------------- kinematics (float)

@@ -21,38 +21,24 @@ Logging note: a logger that publishes at the controller's own period records, at
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 from pydrake.systems.framework import BasicVector_
 
 from .. import scalar
+from ..params import validate_finite, validate_positive
 
 __all__ = ["SampledControllerMixin", "validate_period", "validate_torque_limit"]
 
 
 def validate_period(owner: str, period) -> float:
     """A positive, finite sampling period [s]."""
-    try:
-        p = float(period)
-    except (TypeError, ValueError):
-        raise ValueError(f"{owner}: period must be a number of seconds, got {period!r}") from None
-    if not math.isfinite(p) or p <= 0:
-        raise ValueError(f"{owner}: period must be positive and finite, got {period!r}")
-    return p
+    return validate_positive(owner, "period", period)
 
 
 def validate_torque_limit(owner: str, limit):
     """None (no saturation) or a positive, finite torque limit [N·m]."""
-    if limit is None:
-        return None
-    try:
-        v = float(limit)
-    except (TypeError, ValueError):
-        raise ValueError(f"{owner}: torque_limit must be a number in N*m or None, got {limit!r}") from None
-    if not math.isfinite(v) or v <= 0:
-        raise ValueError(f"{owner}: torque_limit must be positive and finite (or None), got {limit!r}")
-    return v
+    return None if limit is None else validate_positive(owner, "torque_limit", limit)
 
 
 class SampledControllerMixin:
@@ -66,9 +52,7 @@ class SampledControllerMixin:
     def _declare_sampled(self, T, *, period, feedforward_torque, torque_limit, computation_delay):
         owner = type(self).__name__.split("_")[0]  # "LinearController", not "LinearController_𝓣float𝓤"
         self.period = validate_period(owner, period)
-        self.feedforward_torque = float(feedforward_torque)
-        if not math.isfinite(self.feedforward_torque):
-            raise ValueError(f"{owner}: feedforward_torque must be finite, got {feedforward_torque!r}")
+        self.feedforward_torque = validate_finite(owner, "feedforward_torque", feedforward_torque)
         self.torque_limit = validate_torque_limit(owner, torque_limit)
         self.computation_delay = bool(computation_delay)
         self._T = T

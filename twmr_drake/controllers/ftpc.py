@@ -56,6 +56,7 @@ from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from .. import scalar
+from ..params import validate_finite, validate_positive
 from ..pdc import PdcDesign
 from .base import SampledControllerMixin
 
@@ -82,26 +83,6 @@ FTPC_RULE_TABLE.setflags(write=False)
 INFERENCE_METHODS = ("minmax", "product")
 #: Supported shapes of the position input outside the zero region.
 ZERO_REGION_SHAPES = ("deadband", "cut")
-
-
-def _positive(owner: str, name: str, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{owner}: {name} must be a number, got {value!r}") from None
-    if not math.isfinite(v) or v <= 0:
-        raise ValueError(f"{owner}: {name} must be positive and finite, got {value!r}")
-    return v
-
-
-def _finite(owner: str, name: str, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{owner}: {name} must be a number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{owner}: {name} must be finite, got {value!r}")
-    return v
 
 
 def triangular_memberships(value, half_range: float) -> list:
@@ -147,12 +128,12 @@ class LeanAngleMap:
 
     def __post_init__(self):
         owner = "LeanAngleMap"
-        object.__setattr__(self, "position_range", _positive(owner, "position_range E [m]", self.position_range))
-        object.__setattr__(self, "velocity_range", _positive(owner, "velocity_range V [m/s]", self.velocity_range))
-        object.__setattr__(self, "max_lean", _positive(owner, "max_lean Theta [rad]", self.max_lean))
+        object.__setattr__(self, "position_range", validate_positive(owner, "position_range E [m]", self.position_range))
+        object.__setattr__(self, "velocity_range", validate_positive(owner, "velocity_range V [m/s]", self.velocity_range))
+        object.__setattr__(self, "max_lean", validate_positive(owner, "max_lean Theta [rad]", self.max_lean))
         if self.max_lean >= math.pi / 2:
             raise ValueError(f"{owner}: max_lean Theta must be below pi/2 rad, got {self.max_lean!r}")
-        delta = _finite(owner, "zero_region delta [m]", self.zero_region)
+        delta = validate_finite(owner, "zero_region delta [m]", self.zero_region)
         if delta < 0:
             raise ValueError(f"{owner}: zero_region delta must be >= 0 m, got {self.zero_region!r}")
         object.__setattr__(self, "zero_region", delta)
@@ -233,7 +214,7 @@ class LinearBalancing:
 
     def __post_init__(self):
         for name in ("k_theta", "k_omega", "k_v"):
-            object.__setattr__(self, name, _finite("LinearBalancing", name, getattr(self, name)))
+            object.__setattr__(self, name, validate_finite("LinearBalancing", name, getattr(self, name)))
 
     def torque(self, z, theta):
         """u [N·m] for z = [θ − θ_d, θ̇, ẋ]; ``theta`` (the premise of the PDC) is unused."""

@@ -48,7 +48,7 @@ from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from .. import dynamics, scalar
-from ..params import TwmrParams
+from ..params import TwmrParams, validate_finite
 from .base import SampledControllerMixin
 
 __all__ = [
@@ -72,15 +72,7 @@ def alpha_limit(params: TwmrParams | None = None, slope: float = 0.0) -> float:
 
 
 def _number(name: str, value) -> float:
-    if isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"SmcController: {name} must be a real number, got {value!r}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"SmcController: {name} must be a real number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"SmcController: {name} must be finite, got {value!r}")
-    return v
+    return validate_finite("SmcController", name, value)
 
 
 def validate_smc_parameters(lambda_theta, lambda_x, alpha, reaching_gain, switching_gain, boundary_layer,

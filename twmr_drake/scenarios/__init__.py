@@ -13,14 +13,12 @@ sense (a non-positive period, a push outside the run, contradictory settings) fa
 """
 
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Optional, Union
 
-import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from ..params import ResistanceModel, TwmrParams
