@@ -383,10 +383,64 @@ def _vector(T, values):
     return np.array(values, dtype=float if T == float else object)
 
 
+class _ReferenceSystem:
+    """What the two reference LeafSystems share: state, update timing, velocity table and output.
+
+    Mixed into ``LeafSystem_[T]``; the subclass's ``_update`` computes x(t_{k+1}) by its equation
+    ((4) or (15)) from :meth:`_sample` and :meth:`_velocities` and hands it to :meth:`_store`.
+    """
+
+    def _declare_reference(self, T, owner, params, pendulum_reference, stop_at_setpoint):
+        self.params = copy.deepcopy(_params(params)).validate()
+        self.pendulum_reference = _check_angle(owner, pendulum_reference)
+        self.stop_at_setpoint = bool(stop_at_setpoint)
+        self._T = T
+        # v_r(t_k) of (3) for every sample until it is 0 for good (t ≥ t₃), as Python floats: the
+        # float systems look it up instead of evaluating (3) at each sample.
+        n_table = int(math.ceil(self.params.ramp_down_end / self.params.period)) + 2
+        self._velocity_table = [float(v) for v in
+                                reference_velocity(np.arange(n_table) * self.params.period, self.params)]
+        initial = [0.0, float(reference_velocity(0.0, self.params)), self.pendulum_reference, 0.0]
+        self._state_index = self.DeclareDiscreteState(BasicVector_[T](np.array(initial)))
+        self.DeclarePeriodicDiscreteUpdateEvent(self.params.period, 0.0, self._update)
+        self.reference_port = self.DeclareStateOutputPort("reference", self._state_index)
+
+    def _copy_from(self, other, converter):
+        """The body of ``_construct_copy`` (TemplateSystem wants that defined on each class)."""
+        self._construct(params=other.params, pendulum_reference=other.pendulum_reference,
+                        stop_at_setpoint=other.stop_at_setpoint, converter=converter)
+
+    def get_reference_output_port(self):
+        """The "reference" output port [x_r, v_r, θ_r, 0]."""
+        return self.reference_port
+
+    def _sample(self, context):
+        """(k, x(t_k)): the sample index k = round(t/T_s) and the stored reference position [m]."""
+        k = round(_time_value(context.get_time()) / self.params.period)
+        return k, context.get_discrete_state(self._state_index).GetAtIndex(0)
+
+    def _velocities(self, k):
+        """(v_r(t_k), v_r(t_{k+1})) of (3) [m/s]: table lookups for floats, (3) itself otherwise."""
+        if self._T == float:
+            table = self._velocity_table
+            return (table[k] if k < len(table) else 0.0), (table[k + 1] if k + 1 < len(table) else 0.0)
+        p = self.params
+        return reference_velocity(k * p.period, p), reference_velocity((k + 1) * p.period, p)
+
+    def _store(self, context, discrete_state, x_next, v_next):
+        """Store [x(t_{k+1}), v_r(t_{k+1}), θ_r, 0] (v_r = 0 from x_d on with ``stop_at_setpoint``)."""
+        p = self.params
+        if self.stop_at_setpoint:
+            v_next = scalar.where(x_next >= p.setpoint - SETPOINT_TOLERANCE, 0.0 * x_next, 0.0 * x_next + v_next)
+        r = context.get_discrete_state(self._state_index)
+        discrete_state.get_mutable_vector(self._state_index).SetFromVector(
+            _vector(self._T, [x_next, v_next, r.GetAtIndex(2), r.GetAtIndex(3)]))
+
+
 @TemplateSystem.define("ReferenceTrajectory_")
 def ReferenceTrajectory_(T):
 
-    class Impl(LeafSystem_[T]):
+    class Impl(_ReferenceSystem, LeafSystem_[T]):
         """The reference ``r = [x_r, v_r, θ_r, 0]`` of equations (3)–(4), updated every T_s.
 
         Discrete state (one group, size 4, output as it is): ``[x_r, v_r, θ_r, 0]``; the default
@@ -421,49 +475,15 @@ def ReferenceTrajectory_(T):
 
         def _construct(self, params=None, pendulum_reference=0.0, stop_at_setpoint=False, converter=None):
             LeafSystem_[T].__init__(self, converter)
-            self.params = copy.deepcopy(_params(params)).validate()
-            self.pendulum_reference = _check_angle("ReferenceTrajectory", pendulum_reference)
-            self.stop_at_setpoint = bool(stop_at_setpoint)
-            self._T = T
-            # v_r(t_k) of (3) for every sample until it is 0 for good (t ≥ t₃), as Python floats.
-            n_table = int(math.ceil(self.params.ramp_down_end / self.params.period)) + 2
-            self._velocity_table = [float(v) for v in reference_velocity(np.arange(n_table) * self.params.period, self.params)]
-            initial = [0.0, float(reference_velocity(0.0, self.params)), self.pendulum_reference, 0.0]
-            self._state_index = self.DeclareDiscreteState(BasicVector_[T](np.array(initial)))
-            self.DeclarePeriodicDiscreteUpdateEvent(self.params.period, 0.0, self._update)
-            self.reference_port = self.DeclareStateOutputPort("reference", self._state_index)
+            self._declare_reference(T, "ReferenceTrajectory", params, pendulum_reference, stop_at_setpoint)
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, params=other.params, pendulum_reference=other.pendulum_reference,
-                            stop_at_setpoint=other.stop_at_setpoint, converter=converter)
-
-        def get_reference_output_port(self):
-            """The "reference" output port [x_r, v_r, θ_r, 0]."""
-            return self.reference_port
+            self._copy_from(other, converter)
 
         def _update(self, context, discrete_state):
-            p = self.params
-            k = round(_time_value(context.get_time()) / p.period)
-            if self._T == float:  # hot path: table lookups and float comparisons, same (3)-(4)
-                state = discrete_state.get_mutable_vector(self._state_index)
-                x_r = context.get_discrete_state(self._state_index).GetAtIndex(0)
-                table = self._velocity_table
-                v_now = table[k] if k < len(table) else 0.0
-                v_next = table[k + 1] if k + 1 < len(table) else 0.0
-                x_next = x_r + v_now * p.period if x_r < p.setpoint - SETPOINT_TOLERANCE else p.setpoint
-                if self.stop_at_setpoint and x_next >= p.setpoint - SETPOINT_TOLERANCE:
-                    v_next = 0.0
-                state.SetAtIndex(0, x_next)
-                state.SetAtIndex(1, v_next)
-                return
-            r = context.get_discrete_state(self._state_index).CopyToVector()
-            v_now = reference_velocity(k * p.period, p)
-            v_next = reference_velocity((k + 1) * p.period, p)
-            x_next = reference_position_step(r[0], v_now, p)
-            if self.stop_at_setpoint:
-                v_next = scalar.where(x_next >= p.setpoint - SETPOINT_TOLERANCE, 0.0 * x_next, 0.0 * x_next + v_next)
-            discrete_state.get_mutable_vector(self._state_index).SetFromVector(
-                _vector(self._T, [x_next, v_next, r[2], r[3]]))
+            k, x_r = self._sample(context)
+            v_now, v_next = self._velocities(k)
+            self._store(context, discrete_state, reference_position_step(x_r, v_now, self.params), v_next)
 
     return Impl
 
@@ -474,7 +494,7 @@ ReferenceTrajectory = ReferenceTrajectory_[None]
 @TemplateSystem.define("ModifiedReferenceTrajectory_")
 def ModifiedReferenceTrajectory_(T):
 
-    class Impl(LeafSystem_[T]):
+    class Impl(_ReferenceSystem, LeafSystem_[T]):
         """The modified reference ``[x_{r,n}, v_r, θ_r, 0]`` of equation (15), updated every T_s.
 
         Discrete state (one group, size 4, output as it is): ``[x_{r,n}, v_r, θ_r, 0]``; the default
@@ -509,59 +529,22 @@ def ModifiedReferenceTrajectory_(T):
 
         def _construct(self, params=None, pendulum_reference=0.0, stop_at_setpoint=False, converter=None):
             LeafSystem_[T].__init__(self, converter)
-            self.params = copy.deepcopy(_params(params)).validate()
-            self.pendulum_reference = _check_angle("ModifiedReferenceTrajectory", pendulum_reference)
-            self.stop_at_setpoint = bool(stop_at_setpoint)
-            self._T = T
-            # v_r(t_k) of (3) for every sample until it is 0 for good (t ≥ t₃), as Python floats.
-            n_table = int(math.ceil(self.params.ramp_down_end / self.params.period)) + 2
-            self._velocity_table = [float(v) for v in reference_velocity(np.arange(n_table) * self.params.period, self.params)]
-            initial = [0.0, float(reference_velocity(0.0, self.params)), self.pendulum_reference, 0.0]
-            self._state_index = self.DeclareDiscreteState(BasicVector_[T](np.array(initial)))
             self.position_port = self.DeclareVectorInputPort("position", 1)
-            self.DeclarePeriodicDiscreteUpdateEvent(self.params.period, 0.0, self._update)
-            self.reference_port = self.DeclareStateOutputPort("reference", self._state_index)
+            self._declare_reference(T, "ModifiedReferenceTrajectory", params, pendulum_reference, stop_at_setpoint)
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, params=other.params, pendulum_reference=other.pendulum_reference,
-                            stop_at_setpoint=other.stop_at_setpoint, converter=converter)
-
-        def get_reference_output_port(self):
-            """The "reference" output port [x_{r,n}, v_r, θ_r, 0]."""
-            return self.reference_port
+            self._copy_from(other, converter)
 
         def get_position_input_port(self):
             """The "position" input port x₁ [m]."""
             return self.position_port
 
         def _update(self, context, discrete_state):
-            p = self.params
             x1 = self.position_port.Eval(context)[0]
-            k = round(_time_value(context.get_time()) / p.period)
-            if self._T == float:  # hot path: table lookups and float comparisons, same (3) and (15)
-                state = discrete_state.get_mutable_vector(self._state_index)
-                x_rn = context.get_discrete_state(self._state_index).GetAtIndex(0)
-                table = self._velocity_table
-                v_now = table[k] if k < len(table) else 0.0
-                v_next = table[k + 1] if k + 1 < len(table) else 0.0
-                xd_lo = p.setpoint - SETPOINT_TOLERANCE
-                if x_rn < xd_lo and x1 < xd_lo:
-                    x_next = (x_rn if x1 <= x_rn else x1) + v_now * p.period
-                else:
-                    x_next = p.setpoint
-                if self.stop_at_setpoint and x_next >= xd_lo:
-                    v_next = 0.0
-                state.SetAtIndex(0, x_next)
-                state.SetAtIndex(1, v_next)
-                return
-            r = context.get_discrete_state(self._state_index).CopyToVector()
-            v_now = reference_velocity(k * p.period, p)
-            v_next = reference_velocity((k + 1) * p.period, p)
-            x_next = modified_reference_position_step(r[0], x1, v_now, p)
-            if self.stop_at_setpoint:
-                v_next = scalar.where(x_next >= p.setpoint - SETPOINT_TOLERANCE, 0.0 * x_next, 0.0 * x_next + v_next)
-            discrete_state.get_mutable_vector(self._state_index).SetFromVector(
-                _vector(self._T, [x_next, v_next, r[2], r[3]]))
+            k, x_rn = self._sample(context)
+            v_now, v_next = self._velocities(k)
+            self._store(context, discrete_state, modified_reference_position_step(x_rn, x1, v_now, self.params),
+                        v_next)
 
     return Impl
 
