@@ -16,15 +16,6 @@ from twmr_drake.scenarios import Push
 from twmr_drake.simulate import simulate
 
 
-def _main(argv):
-    """cli.main with the modules of this file registered (whether or not the lead has wired them yet)."""
-    extra = [m for m in ("twmr_drake.roa.plots", "twmr_drake.sweeps") if m not in cli._COMMAND_MODULES]
-    saved = list(cli._COMMAND_MODULES)
-    cli._COMMAND_MODULES.extend(extra)
-    try:
-        return cli.main(argv)
-    finally:
-        cli._COMMAND_MODULES[:] = saved
 
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
@@ -199,7 +190,7 @@ def test_roa_map_command(tmp_path, capsys):
     cert = {"controller": "flc", "S": np.diag([100.0, 10.0, 400.0, 40.0]).tolist(), "rho": 1.0,
             "equilibrium": [0, 0, 0, 0], "assumptions": {"sampling": "continuous"}}
     (tmp_path / "roa_flc.json").write_text(json.dumps(cert))
-    assert _main(["roa-map", "--controller", "flc", "--grid", "5", "--duration", "2", "--out", str(tmp_path / "o"),
+    assert cli.main(["roa-map", "--controller", "flc", "--grid", "5", "--duration", "2", "--out", str(tmp_path / "o"),
                   "--certificate", str(tmp_path / "roa_flc.json"), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert set(summary["maps"]) == {"flc/nominal/theta_thetadot", "flc/nominal/x_theta"}
@@ -219,9 +210,9 @@ def test_roa_map_command(tmp_path, capsys):
 def test_roa_map_bad_arguments_exit_2(capsys, argv, fragment, code):
     if code is None:
         with pytest.raises(SystemExit) as exc:
-            _main(argv)
+            cli.main(argv)
         assert exc.value.code == 2
     else:
-        assert _main(argv) == 2
+        assert cli.main(argv) == 2
     err = capsys.readouterr().err
     assert fragment in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err

@@ -26,14 +26,6 @@ parameters:
 """
 
 
-def _main(argv):
-    extra = [m for m in ("twmr_drake.roa.plots", "twmr_drake.sweeps") if m not in cli._COMMAND_MODULES]
-    saved = list(cli._COMMAND_MODULES)
-    cli._COMMAND_MODULES.extend(extra)
-    try:
-        return cli.main(argv)
-    finally:
-        cli._COMMAND_MODULES[:] = saved
 
 
 def test_wilson_interval_closed_form():
@@ -143,7 +135,7 @@ def test_progress_line_only_on_a_terminal():
 def test_sweep_command_writes_results(tmp_path, capsys):
     cfg = tmp_path / "small.yaml"
     cfg.write_text(SMALL)
-    assert _main(["sweep", "--config", str(cfg), "--samples", "16", "--controllers", "lqr", "--workers", "1",
+    assert cli.main(["sweep", "--config", str(cfg), "--samples", "16", "--controllers", "lqr", "--workers", "1",
                   "--out", str(tmp_path / "o"), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["samples"] == 16 and set(out["results"]) == {"lqr"} and "outcomes" not in out
@@ -165,9 +157,9 @@ def test_sweep_command_writes_results(tmp_path, capsys):
 def test_sweep_bad_arguments_exit_2(capsys, argv, fragment, code):
     if code is None:
         with pytest.raises(SystemExit) as exc:
-            _main(argv)
+            cli.main(argv)
         assert exc.value.code == 2
     else:
-        assert _main(argv) == 2
+        assert cli.main(argv) == 2
     err = capsys.readouterr().err
     assert fragment in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
