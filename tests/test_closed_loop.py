@@ -160,6 +160,24 @@ def test_compiled_and_python_plants_agree(scenario):
     assert np.max(np.abs(a.state[:, 0])) > 1e-3  # something happened
 
 
+def test_compiled_plant_carrying_the_drive_train_agrees_with_the_separate_one():
+    """Hardware profile: the compiled plant with the drive-train law inside (one C++ system) against the
+    Python plant fed by the separate drive-train SymbolicVectorSystem.  The two evaluate the same law
+    in a different order of rounding; the sensor quantization later turns last-bit differences into
+    different codes, so compare the first 2 s (backlash impacts, play and contact included)."""
+    s = dataclasses.replace(builtin_scenario("fig8"), duration=2.0, push=None)
+    fused = make_closed_loop(s, hardware="hardware", compiled_plant=True)
+    split = make_closed_loop(s, hardware="hardware", compiled_plant=False)
+    assert fused.plant.drivetrain is not None and "drivetrain" not in fused.extras["hardware_systems"]
+    assert "drivetrain" in split.extras["hardware_systems"]
+    a, b = simulate(s, closed_loop=fused), simulate(s, closed_loop=split)
+    np.testing.assert_allclose(a.state, b.state, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(a.extras["hardware"]["applied_torque"], b.extras["hardware"]["applied_torque"],
+                               rtol=0, atol=1e-7)
+    faces = a.extras["hardware"]["drivetrain"][:, 1]
+    assert np.any(faces == 0.0) and np.any(faces != 0.0)  # in the play and in contact
+
+
 # ------------------------------------------------------------------ the law on the logged signals
 @pytest.mark.parametrize("name", ["fig7", "fig9", "fig10"])
 def test_linear_torque_is_law_on_logged_measurement(runs, name):

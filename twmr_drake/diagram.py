@@ -151,7 +151,7 @@ def make_closed_loop(scenario: Scenario, *, hardware=None, seed: Optional[int] =
         equations evaluated in C++ (no Python callback per derivative); False: the Python
         :class:`~twmr_drake.plant.TwmrPlant` LeafSystem.  Both give the same trajectories (tested).
     """
-    from .hardware import HardwareConfig, add_hardware, load_profile, resolve_plant_config
+    from .hardware import HardwareConfig, add_hardware, load_profile, make_drivetrain_logic, resolve_plant_config
 
     scenario = validate_scenario(scenario)
     if hardware is None:
@@ -165,12 +165,19 @@ def make_closed_loop(scenario: Scenario, *, hardware=None, seed: Optional[int] =
     builder = DiagramBuilder()
     # The profile may move drive friction into the drive train and add the reflected rotor inertia.
     pc = resolve_plant_config(hardware, scenario.plant)
-    plant_factory = CompiledTwmrPlant if compiled_plant else TwmrPlant
-    plant = builder.AddNamedSystem("plant", plant_factory(
-        pc.params, slope=scenario.slope,
-        drive_resistance=None if pc.drive_resistance.is_zero else pc.drive_resistance,
-        rolling_resistance=None if pc.rolling_resistance.is_zero else pc.rolling_resistance,
-        initial_state=scenario.initial_state))
+    plant_kwargs = dict(slope=scenario.slope,
+                        drive_resistance=None if pc.drive_resistance.is_zero else pc.drive_resistance,
+                        rolling_resistance=None if pc.rolling_resistance.is_zero else pc.rolling_resistance,
+                        initial_state=scenario.initial_state)
+    if compiled_plant:
+        # The compiled plant carries the profile's drive train (one C++ system; add_hardware uses it).
+        drivetrain = make_drivetrain_logic(hardware, pc.params, period=scenario.controller_period,
+                                           slope=scenario.slope,
+                                           plant_drive_resistance=plant_kwargs["drive_resistance"],
+                                           plant_rolling_resistance=plant_kwargs["rolling_resistance"])
+        plant = builder.AddNamedSystem("plant", CompiledTwmrPlant(pc.params, drivetrain=drivetrain, **plant_kwargs))
+    else:
+        plant = builder.AddNamedSystem("plant", TwmrPlant(pc.params, **plant_kwargs))
     controller = builder.AddNamedSystem("controller", make_controller(scenario, tau_s, model_params=pc.params))
     # The push goes in first: the hardware model reads it (accelerometer, drive train).
     push = builder.AddNamedSystem("push", TrajectorySource(push_trajectory(scenario)))

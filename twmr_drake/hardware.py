@@ -58,6 +58,7 @@ __all__ = [
     "HardwarePorts",
     "HardwareModel",
     "add_hardware",
+    "make_drivetrain_logic",
     "resolve_plant_config",
     "load_profile",
     "load_profile_text",
@@ -236,6 +237,28 @@ def _nonzero(model: Optional[ResistanceModel]) -> Optional[ResistanceModel]:
     return None if model is None or model.is_zero else model
 
 
+def make_drivetrain_logic(config: HardwareConfig, params, *, period: float, slope: float = 0.0,
+                          plant_drive_resistance: Optional[ResistanceModel] = None,
+                          plant_rolling_resistance: Optional[ResistanceModel] = None) -> Optional[DrivetrainLogic]:
+    """The profile's drive-train logic for a plant (None when ``actuation`` is off).
+
+    ``params``, ``slope`` and the plant's own resistance laws are those the plant is built with (from
+    :func:`resolve_plant_config`).  :func:`add_hardware` makes it for a plant that does not carry one;
+    ``diagram.make_closed_loop`` makes it first and builds the compiled plant around it
+    (``CompiledTwmrPlant(drivetrain=...)``), and add_hardware then uses the plant's.
+    """
+    config = config.validate()
+    if not config.actuation:
+        return None
+    drive_resistance = _nonzero(config.drive_resistance)
+    if drive_resistance is not None and _nonzero(plant_drive_resistance) is not None:
+        raise ValueError("add_hardware: the profile's drive_resistance is applied by the drive train, but the "
+                         "plant has its own too: build the plant with resolve_plant_config()")
+    return DrivetrainLogic(params, config.motor, config.gearbox, period=period, drive_resistance=drive_resistance,
+                           slope=slope, rolling_resistance=_nonzero(plant_rolling_resistance),
+                           plant_drive_resistance=_nonzero(plant_drive_resistance))
+
+
 def _source_of(builder, input_port) -> Optional[OutputPort]:
     """The output port already connected to ``input_port`` in ``builder``, or None."""
     system = input_port.get_system()
@@ -285,10 +308,18 @@ def add_hardware(builder, plant, config: HardwareConfig, *, period: float, seed:
         return HardwarePorts(measured_state=plant.GetOutputPort("state"), torque_input=plant.GetInputPort("torque"),
                              applied_torque=None)
     params = plant.params
-    drive_resistance = _nonzero(config.drive_resistance) if config.actuation else None
-    if drive_resistance is not None and _nonzero(plant.drive_resistance) is not None:
-        raise ValueError("add_hardware: the profile's drive_resistance is applied by the drive train, but the "
-                         "plant has its own too: build the plant with resolve_plant_config()")
+    carried = getattr(plant, "drivetrain", None)  # a compiled plant built around its drive train
+    if carried is not None:
+        if not config.actuation:
+            raise ValueError("add_hardware: the plant carries a drive train but the profile has actuation off")
+        if abs(carried.period - period) > 1e-12 * max(1.0, period):
+            raise ValueError(f"add_hardware: the plant's drive train samples at {carried.period!r} s, "
+                             f"not at the period {period!r} s")
+        drivetrain = carried
+    else:
+        drivetrain = make_drivetrain_logic(config, params, period=period, slope=plant.slope,
+                                           plant_drive_resistance=plant.drive_resistance,
+                                           plant_rolling_resistance=plant.rolling_resistance)
     systems = {}
     logs = {}
     log_names = {}
@@ -303,17 +334,12 @@ def add_hardware(builder, plant, config: HardwareConfig, *, period: float, seed:
     command = builder.AddNamedSystem(f"{prefix}_command", PassThrough(1))
     systems["command"] = command
 
-    sensors = estimator = drivetrain = None
+    sensors = estimator = None
     if config.sensing:
         sensors = SensorSuite(params, config.encoder, config.imu, period=period, seed=seed, slope=plant.slope,
                               drive_resistance=plant.drive_resistance, rolling_resistance=plant.rolling_resistance)
         estimator = StateEstimator(params, config.estimator, config.encoder, config.imu, period=period,
                                    slope=plant.slope)
-    if config.actuation:
-        drivetrain = DrivetrainLogic(params, config.motor, config.gearbox, period=period,
-                                     drive_resistance=drive_resistance, slope=plant.slope,
-                                     rolling_resistance=plant.rolling_resistance,
-                                     plant_drive_resistance=plant.drive_resistance)
     model = HardwareModel(period=period, sensors=sensors, estimator=estimator, drivetrain=drivetrain)
 
     groups = (4, 4) if sensors is not None else None  # [estimate, raw readings]
@@ -334,19 +360,26 @@ def add_hardware(builder, plant, config: HardwareConfig, *, period: float, seed:
         for i, j in enumerate(DRIVE_MEMORY_FIELDS):
             pick[i, model.drivetrain_offset + j] = 1.0
         fields = builder.AddNamedSystem(f"{prefix}_drive_memory", MatrixGain(pick))
-        mux = builder.AddNamedSystem(f"{prefix}_drive_inputs", Multiplexer([4, 1, 1, len(DRIVE_MEMORY_FIELDS)]))
-        drive = builder.AddNamedSystem(f"{prefix}_drivetrain", make_drivetrain_output(drivetrain))
-        systems.update(drive_memory=fields, drive_inputs=mux, drivetrain=drive)
+        systems.update(drive_memory=fields)
         builder.Connect(held, fields.get_input_port())
-        builder.Connect(plant.GetOutputPort("state"), mux.get_input_port(0))
-        builder.Connect(disturbance, mux.get_input_port(1))
-        builder.Connect(command.get_output_port(), mux.get_input_port(2))
-        builder.Connect(fields.get_output_port(), mux.get_input_port(3))
-        builder.Connect(mux.get_output_port(), drive.get_input_port())
-        applied = drive.get_output_port()
+        if carried is not None:  # the compiled plant evaluates the drive-train law itself
+            builder.Connect(command.get_output_port(), plant.GetInputPort("command"))
+            builder.Connect(fields.get_output_port(), plant.GetInputPort("drive_memory"))
+            applied = plant.GetOutputPort("applied_torque")
+        else:
+            mux = builder.AddNamedSystem(f"{prefix}_drive_inputs", Multiplexer([4, 1, 1, len(DRIVE_MEMORY_FIELDS)]))
+            drive = builder.AddNamedSystem(f"{prefix}_drivetrain", make_drivetrain_output(drivetrain))
+            systems.update(drive_inputs=mux, drivetrain=drive)
+            builder.Connect(plant.GetOutputPort("state"), mux.get_input_port(0))
+            builder.Connect(disturbance, mux.get_input_port(1))
+            builder.Connect(command.get_output_port(), mux.get_input_port(2))
+            builder.Connect(fields.get_output_port(), mux.get_input_port(3))
+            builder.Connect(mux.get_output_port(), drive.get_input_port())
+            applied = drive.get_output_port()
+            builder.Connect(applied, plant.GetInputPort("torque"))
     else:
         applied = command.get_output_port()
-    builder.Connect(applied, plant.GetInputPort("torque"))
+        builder.Connect(applied, plant.GetInputPort("torque"))
     builder.Connect(applied, inputs["torque"])
 
     log_rows = {}

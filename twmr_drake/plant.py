@@ -112,7 +112,7 @@ TwmrPlant = TwmrPlant_[None]
 
 
 def CompiledTwmrPlant(params=None, slope=0.0, drive_resistance=None, rolling_resistance=None,
-                      initial_state=None):
+                      initial_state=None, drivetrain=None):
     """The same plant as :class:`TwmrPlant`, evaluated in C++: a speed drop-in for simulation.
 
     The equations are not written again: :func:`twmr_drake.dynamics.accelerations` is evaluated on
@@ -122,25 +122,71 @@ def CompiledTwmrPlant(params=None, slope=0.0, drive_resistance=None, rolling_res
     what decides simulation speed (see ``twmr-drake bench``).  Float only; use :class:`TwmrPlant`
     for AutoDiffXd/symbolic analysis.  Its default context state is zero: set the state in the
     context (``simulate`` does).
+
+    Parameters
+    ----------
+    params, slope, drive_resistance, rolling_resistance, initial_state
+        As :class:`TwmrPlant`.
+    drivetrain : DrivetrainLogic, optional
+        The hardware profile's drive train (:func:`twmr_drake.hardware.make_drivetrain_logic`).  The
+        plant then carries it: its torque is not an input but the drive train's law
+        :func:`~twmr_drake.actuator.drivetrain_torque` of the held command and the drive train's held
+        memory, evaluated inside the same C++ system.  Ports: inputs "disturbance" (1), "command" (1,
+        the controller's held torque command [N·m]) and "drive_memory"
+        (:data:`~twmr_drake.actuator.DRIVE_MEMORY_FIELDS`); outputs "state" (4) and
+        "applied_torque" (1, the torque the wheels receive [N·m]); :func:`~twmr_drake.hardware.add_hardware`
+        connects them.  Why: a separate drive-train ``SymbolicVectorSystem`` needs a dummy state
+        (Drake 1.51 aborts on a stateless one in a continuous diagram) and Drake copies a symbolic
+        system's whole environment at every evaluation, so at each derivative the separate system
+        cost two evaluations of 17 variables and the plant's state output one more; carried here it
+        costs none (``twmr-drake bench --floor``: about 20 % faster hardware diagrams).  The torque
+        enters (1)–(2) in their affine form ẍ = f₁ + g₁τ, θ̈ = f₂ + g₂τ (:func:`dynamics.accelerations`
+        at zero torque plus :func:`dynamics.input_gains`, the same equations), so that the law's
+        expression appears once in each (Drake's expressions share no subexpressions).  Both outputs
+        come from one vector, so "state" is reported as depending on the inputs: close the loop
+        through a sampled (discrete) controller, as every controller here is.
     """
-    from pydrake.symbolic import MakeVectorVariable
+    from pydrake.symbolic import Expression, MakeVectorVariable
     from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import Multiplexer, SymbolicVectorSystem
+    from pydrake.systems.primitives import Demultiplexer, Multiplexer, SymbolicVectorSystem
 
     reference = TwmrPlant(params, slope=slope, drive_resistance=drive_resistance,
                           rolling_resistance=rolling_resistance, initial_state=initial_state)
+    p, phi = reference.params, reference.slope
+    laws = (reference.drive_resistance, reference.rolling_resistance)
     x = MakeVectorVariable(4, "x")
-    u = MakeVectorVariable(2, "u")  # [torque, push force]
-    xdd, tdd = dynamics.accelerations(reference.params, x[1], x[2], x[3], u[0], u[1], reference.slope,
-                                      reference.drive_resistance, reference.rolling_resistance)
+    if drivetrain is None:
+        u = MakeVectorVariable(2, "u")  # [torque, push force]
+        xdd, tdd = dynamics.accelerations(p, x[1], x[2], x[3], u[0], u[1], phi, *laws)
+        output = x
+        inputs = (("torque", 1), ("disturbance", 1))
+    else:
+        from .actuator import DRIVE_MEMORY_FIELDS, drivetrain_torque
+
+        n = len(DRIVE_MEMORY_FIELDS)
+        u = MakeVectorVariable(2 + n, "u")  # [push force, command, held drive-train memory]
+        e = [Expression(v) for v in u]
+        v, th, w = Expression(x[1]), Expression(x[2]), Expression(x[3])
+        torque = drivetrain_torque(drivetrain, v, th, w, e[0], e[1], e[2:])
+        xdd0, tdd0 = dynamics.accelerations(p, x[1], x[2], x[3], 0.0, e[0], phi, *laws)
+        g1, g2 = dynamics.input_gains(p, x[2], phi)
+        xdd, tdd = xdd0 + g1 * torque, tdd0 + g2 * torque
+        output = np.concatenate([x, [torque]])
+        inputs = (("disturbance", 1), ("command", 1), ("drive_memory", n))
     builder = DiagramBuilder()
     odes = builder.AddNamedSystem("equations_1_2", SymbolicVectorSystem(
-        state=x, input=u, dynamics=np.array([x[1], xdd, x[3], tdd]), output=x))
-    inputs = builder.AddNamedSystem("inputs", Multiplexer([1, 1]))
-    builder.Connect(inputs.get_output_port(), odes.get_input_port())
-    builder.ExportInput(inputs.get_input_port(0), "torque")
-    builder.ExportInput(inputs.get_input_port(1), "disturbance")
-    builder.ExportOutput(odes.get_output_port(), "state")
+        state=x, input=u, dynamics=np.array([x[1], xdd, x[3], tdd]), output=output))
+    mux = builder.AddNamedSystem("inputs", Multiplexer([size for _, size in inputs]))
+    builder.Connect(mux.get_output_port(), odes.get_input_port())
+    for i, (name, _) in enumerate(inputs):
+        builder.ExportInput(mux.get_input_port(i), name)
+    if drivetrain is None:
+        builder.ExportOutput(odes.get_output_port(), "state")
+    else:
+        split = builder.AddNamedSystem("outputs", Demultiplexer([4, 1]))
+        builder.Connect(odes.get_output_port(), split.get_input_port())
+        builder.ExportOutput(split.get_output_port(0), "state")
+        builder.ExportOutput(split.get_output_port(1), "applied_torque")
     diagram = builder.Build()
     diagram.set_name("plant")
     # Keep the model's description on the diagram, like TwmrPlant's attributes.
@@ -150,4 +196,5 @@ def CompiledTwmrPlant(params=None, slope=0.0, drive_resistance=None, rolling_res
     diagram.rolling_resistance = reference.rolling_resistance
     diagram.initial_state = reference.initial_state
     diagram.equilibrium = reference.equilibrium
+    diagram.drivetrain = drivetrain
     return diagram
