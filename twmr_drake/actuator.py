@@ -316,6 +316,10 @@ class DrivetrainLogic:
         self.sampled_friction = bool(gearbox.sampled_friction)
         self._fast_friction = self._make_float_friction(self.viscous)
         self._fast_dry = self._make_float_friction(0.0)
+        # α and β' of the rotor-free plant, replayed as straight-line float code (the same numbers as
+        # the laws above, which call dynamics.accelerations / input_gains: scalar.compile_float).
+        self._free_acceleration = scalar.compile_float(self._free_acceleration_law, 4, "free_acceleration")
+        self._input_gain = scalar.compile_float(self._input_gain_law, 1, "input_gain")
         # RK4 substeps for the rotor's free flight: h·(friction slope)/J ≤ 1 (RK4 is stable to 2.78).
         self.substeps = max(1, int(math.ceil(T * slope_f / self.inertia))) if self.inertia > 0 else 1
 
@@ -371,9 +375,16 @@ class DrivetrainLogic:
 
     def free_acceleration(self, state, push: float) -> float:
         """α = ψ̈_w [rad/s²] of the rotor-free plant with no tooth torque (the wheel side in the play)."""
-        xdd, tdd = dynamics.accelerations(self.free_params, state[1], state[2], state[3], 0.0, push, self.slope,
+        return self._free_acceleration(state[1], state[2], state[3], push)
+
+    def _free_acceleration_law(self, velocity, angle, angular_velocity, push):
+        xdd, tdd = dynamics.accelerations(self.free_params, velocity, angle, angular_velocity, 0.0, push, self.slope,
                                           self.plant_drive_resistance, self.rolling_resistance)
         return xdd / self.free_params.wheel_radius - tdd
+
+    def _input_gain_law(self, angle):
+        g1, g2 = dynamics.input_gains(self.free_params, angle, self.slope)
+        return g1 / self.params.wheel_radius - g2
 
     def _expansion(self, state, push: float, a0: float) -> list:
         """[c₀, g_v, g_θ, g_w, g_F]: the first-order expansion of α = a0 at (state, push).
@@ -384,14 +395,14 @@ class DrivetrainLogic:
         period and is held (g = 0), which saves four evaluations of the dynamics per sample.
         """
         v, th, w = state[1], state[2], state[3]
-        f = self.free_acceleration
+        f = self._free_acceleration  # free_acceleration of (ẋ, θ, θ̇, F)
         hv = 1e-6 * max(1.0, abs(v))
         hth = 1e-7
         hw = 1e-6 * max(1.0, abs(w))
-        g_v = (f((0.0, v + hv, th, w), push) - a0) / hv
-        g_th = (f((0.0, v, th + hth, w), push) - a0) / hth
-        g_w = (f((0.0, v, th, w + hw), push) - a0) / hw
-        g_f = f((0.0, v, th, w), push + 1.0) - a0
+        g_v = (f(v + hv, th, w, push) - a0) / hv
+        g_th = (f(v, th + hth, w, push) - a0) / hth
+        g_w = (f(v, th, w + hw, push) - a0) / hw
+        g_f = f(v, th, w, push + 1.0) - a0
         c0 = a0 - g_v * v - g_th * th - g_w * w - g_f * push
         return [c0, g_v, g_th, g_w, g_f]
 
@@ -428,8 +439,7 @@ class DrivetrainLogic:
         The plant carries J: ψ̈_w = (α + β'τ)/(1 + Jβ') with β' = ∂ψ̈_w/∂τ of the rotor-free plant
         (Sherman–Morrison on M + Jeeᵀ), so α = ψ̈_w(1 + Jβ') − β'τ.
         """
-        g1, g2 = dynamics.input_gains(self.free_params, angle, self.slope)
-        gain = g1 / self.params.wheel_radius - g2
+        gain = self._input_gain(angle)
         return relative_acceleration * (1.0 + self.inertia * gain) - gain * torque
 
     def update(self, state, push: float, command: float, memory, plant_acceleration=None) -> list:

@@ -87,7 +87,7 @@ from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.primitives import Demultiplexer, Multiplexer, ZeroOrderHold
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from . import dynamics
+from . import dynamics, scalar
 from .params import ResistanceModel, TwmrParams, validate_finite, validate_positive
 
 __all__ = [
@@ -422,13 +422,18 @@ class SensorSuite:
                           cutoff=gyr.lowpass_cutoff, **common),
         )
         self.noise = NoiseTable(self.seed, 3, stream=1)
+        # (1)-(2) with this plant's parameters and laws, replayed as straight-line float code (the
+        # same numbers as dynamics.accelerations, at a third of the cost: scalar.compile_float).
+        self._accelerations = scalar.compile_float(
+            lambda v, th, w, torque, push: dynamics.accelerations(params, v, th, w, torque, push, self.slope,
+                                                                  drive_resistance, rolling_resistance),
+            5, "plant_accelerations")
         self.last_accelerations = None  # (ẍ, θ̈) of the last sample (when computed), for the drive train
         self._counts_per_rad = encoder.counts_per_wheel_turn / (2.0 * math.pi)
 
     def accelerations(self, state, torque: float, push: float = 0.0) -> tuple[float, float]:
         """(ẍ [m/s²], θ̈ [rad/s²]) of the plant, :func:`dynamics.accelerations` with the plant's own laws."""
-        return dynamics.accelerations(self.params, state[1], state[2], state[3], torque, push, self.slope,
-                                      self.drive_resistance, self.rolling_resistance)
+        return self._accelerations(state[1], state[2], state[3], torque, push)
 
     def initial_memory(self) -> list:
         """Memory before the first sample (all zero: 'not initialized')."""

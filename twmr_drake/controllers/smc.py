@@ -146,14 +146,18 @@ def smc_float_law(params: TwmrParams, slope: float, lambda_theta: float, lambda_
     Notes
     -----
     The model terms are :func:`dynamics.accelerations` (u = 0, no push) and
-    :func:`dynamics.input_gains` themselves, called with Python floats (their float path: ``math``
-    functions, the C library's, as ``pydrake.math`` on numpy scalars), so the dynamics stay written
-    once and the numbers are the generic law's; only the surface and the reaching law are written
-    out over locals.
+    :func:`dynamics.input_gains` themselves, replayed by :func:`twmr_drake.scalar.compile_float` (the
+    same float operations; ``math`` functions are the C library's, as ``pydrake.math`` on numpy
+    scalars), so the dynamics stay written once and the numbers are the generic law's; only the
+    surface and the reaching law are written out over locals.
     """
     lt, a_s, ks, eta, phi = lambda_theta, alpha, reaching_gain, switching_gain, boundary_layer
     lx = lambda_x
-    accelerations, input_gains = dynamics.accelerations, dynamics.input_gains
+    # f₁, f₂ (u = 0, no push) and g₁, g₂ of the model, replayed as straight-line float code
+    # (scalar.compile_float: the same numbers as the dynamics functions themselves).
+    drift = scalar.compile_float(lambda v, th, w: dynamics.accelerations(params, v, th, w, 0.0, 0.0, slope), 3,
+                                 "smc_drift")
+    gains = scalar.compile_float(lambda th: dynamics.input_gains(params, th, slope), 1, "smc_input_gains")
 
     def law(state, reference):
         x, v, th, w = state
@@ -163,8 +167,8 @@ def smc_float_law(params: TwmrParams, slope: float, lambda_theta: float, lambda_
         e2 = v - reference[1]
         e3 = th - reference[2]
         e4 = w - reference[3]
-        f1, f2 = accelerations(params, v, th, w, 0.0, 0.0, slope)
-        g1, g2 = input_gains(params, th, slope)
+        f1, f2 = drift(v, th, w)
+        g1, g2 = gains(th)
         s = e4 + lt * e3 + a_s * (e2 + lx * e1)
         sat = s / phi
         sat = sat if sat > -1.0 else -1.0  # scalar.clip(s/Φ, −1, 1) = min_(max_(·, −1), 1)
