@@ -7,15 +7,15 @@ controller period and a ``MatrixGain`` for u = −kᵀx (the LQR), regulating fr
 20 s.  Absolute times on a shared machine are noisy; the ratio is what to compare.  The reference is
 measured at each integrator accuracy the profiles use, and every row is compared with its own.
 
-Where a hardware-profile run spends its time (measured on fig8, 2 cores, pydrake 1.51; ``--floor``
-and py-spy): per 10 ms sample about 1.35 RK3 steps and 4.4 derivative evaluations of ~11 µs each
-(the plant and the drive train are C++ ``SymbolicVectorSystem`` systems; Drake copies a system's symbolic
-environment at every evaluation, and the stateless drive-train law needs a dummy state, because
-Drake 1.51 aborts on a stateless one in a continuous diagram), the one Python evaluation of the
-sampled hardware model (sensors, estimator, drive-train logic: 23–36 % of the run), the controller's
-Python update (~5 %), and the holds, loggers and event handling.  With the Python model replayed at
-no cost (:func:`hardware_floor_rtf`) the diagrams run at about 100–150× real time: that is the
-ceiling of speeding up the Python model, set by the C++ parts.
+Where a hardware-profile run spends its time (fig8, 2 cores, pydrake 1.51; ``--floor``, py-spy and
+callgrind): per 10 ms sample about 1.35 RK3 steps and 4.4 derivative evaluations of the plant, whose
+C++ ``SymbolicVectorSystem`` carries the drive-train law (Drake copies a symbolic system's whole
+environment at every evaluation: that copy is the largest single cost of the C++ part), the one
+Python evaluation of the sampled hardware model (sensors, estimator, drive-train logic: about 16 µs
+alone, 25–30 µs inside a run where Drake's work between samples evicts it from the caches; 20–40 % of
+the run), the controller's Python update, and the holds, loggers and event handling.  With the
+Python model replayed at no cost (:func:`hardware_floor_rtf`) the diagrams run at about 95–135× real
+time: the ceiling of speeding that model up, set by the C++ parts, the controller and the reference.
 """
 
 import time
