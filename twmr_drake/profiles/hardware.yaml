@@ -16,8 +16,8 @@
 #      seeds 0, 1, 2), i.e. the profile is a fixed point of that command.
 # Under it (searches run at integrator accuracy 1e-6) fig10, fig11, fig12, fig13, fig15, fig16 agree for
 # each of the three noise seeds; fig8, fig9 and fig17 are NOT reproduced by any candidate of the searches
-# (evidence: calibration.md of run 3).  At the profile's own accuracy 1e-5 (integrator_accuracy below)
-# the same holds except fig12 for seed 2 (settles at 39.1 s): fig12 is marginal at any tolerance.
+# (evidence: calibration.md of run 3).  Rerun since then with other numerics (integrator_accuracy below,
+# the drive train compiled into the plant) the same holds except fig12, which is marginal (see below).
 # "was" = the first-guess value (which agreed with fig10, fig13 only).  Not searched: the computation
 # delay (stays off: a one-sample delay made the FLC of fig8 fall at 7.5 s and still did not make fig9
 # fall), rotor inertia, current limit, the datasheet/paper figures.  The values are the searches' own,
@@ -28,9 +28,11 @@ actuation: true
 # Integrator target accuracy for runs under this profile (simulate's default is 1e-6).  The sensor noise
 # keeps the loop moving, so RK3 at 1e-6 takes 2.4 steps per 10 ms period (1.35 at 1e-5, 1.2 noise-free);
 # 1e-5 halves the cost of a run.  The verdicts do not hinge on it: over tolerances 1e-5, 1e-6, 1e-7 and
-# noise seeds 0, 1, 2 (9 runs each) fig8, fig9, fig17 fail and fig10, fig11, fig13, fig15, fig16 pass in
-# every run; fig12 (SMC, settle in 20-35 s) is marginal under any tolerance: its settling time spreads
-# over 28.5-39.1 s (pass 3/3 seeds at 1e-6, 2/3 at 1e-5, 1/3 at 1e-7).
+# noise seeds 0, 1, 2 (9 runs each, plant with its drive train compiled) fig8, fig9, fig17 fail and
+# fig10, fig11, fig13, fig15, fig16 pass in every run; fig12 (SMC, settle in 20-35 s) is marginal under
+# any tolerance: it passes 5 of the 9 runs (1e-5: 35.17, 29.14, 37.42 s; 1e-6: 33.83, 30.47 s, not
+# settled by 40 s; 1e-7: 33.99, 33.37, 39.58 s for seeds 0, 1, 2), and the default seed (0) misses the
+# window by 0.17 s at 1e-5.
 integrator_accuracy: 1.0e-5
 encoder:                       # 500 CPT on the motor, 132:1 -> 66000 counts per relative wheel turn
   counts_per_motor_turn: 500
