@@ -5,7 +5,7 @@ import matplotlib
 matplotlib.use("Agg")  # files only; notebooks may switch back with %matplotlib inline
 import matplotlib.pyplot as plt  # noqa: E402
 
-__all__ = ["plot_result", "plot_equivalent_gains", "plot_overlay"]
+__all__ = ["plot_result", "plot_equivalent_gains", "plot_overlay", "finish_figure"]
 
 _LABELS = ("x [m]", "ẋ [m/s]", "θ [rad]", "θ̇ [rad/s]")
 
@@ -36,12 +36,7 @@ def plot_result(result, path=None, *, title=None):
     axes[4].grid(alpha=0.3)
     _mark_events(axes[4], result)
     status = result.status if result.fell_at is None else f"fell at {result.fell_at:.2f} s"
-    fig.suptitle(title or f"{result.scenario.name}: {result.scenario.description} ({status})", fontsize=9)
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-    return fig
+    return finish_figure(fig, path, title or f"{result.scenario.name}: {result.scenario.description} ({status})", 9)
 
 
 def plot_equivalent_gains(arrays, path=None, *, title="Fig. 18: equivalent gains of the FLC"):
@@ -54,12 +49,7 @@ def plot_equivalent_gains(arrays, path=None, *, title="Fig. 18: equivalent gains
         ax.set_xlabel(units[j])
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-    return fig
+    return finish_figure(fig, path, title)
 
 
 def plot_overlay(results: dict, path=None, *, title=""):
@@ -74,7 +64,13 @@ def plot_overlay(results: dict, path=None, *, title=""):
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8, ncol=3)
     axes[2].set_xlabel("t [s]")
-    fig.suptitle(title, fontsize=10)
+    return finish_figure(fig, path, title)
+
+
+def finish_figure(fig, path=None, title: str = "", fontsize: int = 10):
+    """Title, layout and, with ``path``, write the PNG (110 dpi) and close the figure; returns ``fig``."""
+    if title:
+        fig.suptitle(title, fontsize=fontsize)
     fig.tight_layout()
     if path is not None:
         fig.savefig(path, dpi=110)

@@ -235,21 +235,15 @@ def plot_comparison(maps: Sequence[RoaMap], path=None, *, certificates: Optional
         ax.legend(handles=handles, fontsize=7, loc="upper right")
     for ax in flat[panels:]:
         ax.set_visible(False)
-    if title:
-        fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-    return fig
+    from ..plotting import finish_figure  # matplotlib only when plotting
+
+    return finish_figure(fig, path, title)
 
 
 def _save(fig_or_ax, path) -> None:
-    plt = _mpl()
-    fig = fig_or_ax.figure if hasattr(fig_or_ax, "figure") else fig_or_ax
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    from ..plotting import finish_figure
+
+    finish_figure(fig_or_ax.figure if hasattr(fig_or_ax, "figure") else fig_or_ax, path)
 
 
 # --------------------------------------------------------------------------------------------- CLI
