@@ -173,17 +173,6 @@ def write_animation_html(result, path, *, fps: float = DEFAULT_FPS, meshcat=None
 
 
 # ============================================================================ command line
-def _positive_fps(text: str) -> float:
-    import argparse
-
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not math.isfinite(value) or value <= 0 or value > 240:
-        raise argparse.ArgumentTypeError(f"must be in (0, 240]: {text!r}")
-    return value
-
 
 def register(subparsers) -> None:
     """Add ``animate NAME [--out DIR] [--fps F] [--mcap]`` to the ``twmr-drake`` sub-parsers.
@@ -193,13 +182,15 @@ def register(subparsers) -> None:
     subparsers : argparse._SubParsersAction
         What ``ArgumentParser.add_subparsers`` returned (``twmr_drake.cli.build_parser``).
     """
+    from .cli import float_argument
+
     p = subparsers.add_parser(
         "animate", help="simulate a built-in scenario and write a Meshcat animation (DIR/NAME.html)",
         description="Simulate the built-in scenario NAME and write DIR/NAME.html: a self-contained Meshcat "
                     "recording of the robot that plays in any browser.")
     p.add_argument("name", metavar="NAME", help="a built-in scenario (twmr_drake.scenarios.builtin_scenario_names())")
     p.add_argument("--out", default=".", metavar="DIR", help="output directory, created if missing (default .)")
-    p.add_argument("--fps", type=_positive_fps, default=DEFAULT_FPS, metavar="F",
+    p.add_argument("--fps", type=float_argument(maximum=240.0), default=DEFAULT_FPS, metavar="F",
                    help=f"frames per second of the recording (default {DEFAULT_FPS:g})")
     p.add_argument("--mcap", action="store_true", help="also write DIR/NAME.mcap (Foxglove log)")
     p.set_defaults(func=_run_animate)

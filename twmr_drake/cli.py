@@ -6,6 +6,8 @@ import argparse
 import json
 import math
 import sys
+from pathlib import Path
+from typing import Optional
 
 import numpy as np
 
@@ -21,10 +23,8 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def output_directory(path) -> "Path":
+def output_directory(path) -> Path:
     """``--out``: create the directory (and parents); a user error if it is a file or cannot be made."""
-    from pathlib import Path
-
     out = Path(path)
     if out.exists() and not out.is_dir():
         raise CliError(f"--out {out} exists and is not a directory")
@@ -35,14 +35,26 @@ def output_directory(path) -> "Path":
     return out
 
 
-def _finite_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be finite: {text!r}")
-    return value
+def float_argument(*, positive: bool = False, maximum: Optional[float] = None):
+    """An argparse ``type`` for a finite float (optionally > 0, optionally ≤ ``maximum``); the error
+    names the rule ("not a number", "must be finite", "must be positive and finite", "must be in (0, M]")."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        if maximum is not None and not (math.isfinite(value) and 0 < value <= maximum):
+            raise argparse.ArgumentTypeError(f"must be in (0, {maximum:g}]: {text!r}")
+        if positive and not (math.isfinite(value) and value > 0):
+            raise argparse.ArgumentTypeError(f"must be positive and finite: {text!r}")
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"must be finite: {text!r}")
+        return value
+
+    return parse
+
+
+_finite_float = float_argument()
 
 
 def _format_matrix(name: str, m: np.ndarray) -> str:

@@ -13,22 +13,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 
 __all__ = ["register", "run"]
 
 _CHOICES = ("lqr", "linear_k", "linear_2k", "flc", "flc_lqr", "ftpc", "smc")
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"must be positive and finite: {text!r}")
-    return value
 
 
 def _positive_int(text: str) -> int:
@@ -43,6 +32,8 @@ def _positive_int(text: str) -> int:
 
 def register(subparsers) -> argparse.ArgumentParser:
     """Add the ``roa`` parser to ``subparsers`` (an ``add_subparsers()`` object); returns it."""
+    from ..cli import float_argument
+
     p = subparsers.add_parser(
         "roa", help="certified region of attraction (SOS) of a controller",
         description="Certify an ellipsoid {x^T S x <= rho} of the continuous closed loop of equations (1)-(2) "
@@ -54,7 +45,7 @@ def register(subparsers) -> argparse.ArgumentParser:
                    help="one of " + ", ".join(_CHOICES) + " (ftpc and smc have no certificate)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", metavar="DIR", default=None, help="also write DIR/roa_<NAME>.json")
-    p.add_argument("--torque-limit", type=_positive_float, default=None, metavar="U",
+    p.add_argument("--torque-limit", type=float_argument(positive=True), default=None, metavar="U",
                    help="torque limit in N*m: the certified set is restricted to |u| <= U (default: none)")
     p.add_argument("--degree", type=int, default=None, choices=(4, 6, 8),
                    help="SOS degree (default 6 for linear laws, 4 for the FLC; 8 is tighter and ~10x slower)")
