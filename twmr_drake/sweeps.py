@@ -656,7 +656,7 @@ def register(subparsers) -> None:
 
 
 def _run(args) -> int:
-    from .cli import CliError
+    from .cli import CliError, output_directory
 
     if args.samples is not None and args.samples < 1:
         raise CliError(f"--samples must be at least 1, got {args.samples}")
@@ -677,9 +677,7 @@ def _run(args) -> int:
         config = validate_config(config, where="sweep config (with the command-line overrides)")
     except SweepConfigError as err:
         raise CliError(str(err)) from None
-    out = Path(args.out) if args.out else None
-    if out is not None and out.exists() and not out.is_dir():
-        raise CliError(f"--out {out} exists and is not a directory")
+    out = output_directory(args.out) if args.out else None  # checked (and made) before the long run
     if args.backend == "dask":
         try:
             import distributed  # noqa: F401
@@ -692,7 +690,6 @@ def _run(args) -> int:
     except OSError as err:  # e.g. an unreachable scheduler
         raise CliError(f"sweep failed: {err}") from None
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
         for name, text in (("sweep.json", json.dumps(summary, indent=1, allow_nan=False)),
                            ("sweep.md", format_table(summary)), ("sweep_config.yaml", summary["config"])):
             tmp = out / (name + ".tmp")
