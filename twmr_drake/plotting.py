@@ -1,5 +1,7 @@
 """Figures in the paper's layout: x, ẋ, θ, θ̇ and u against time, with references and events."""
 
+import textwrap
+
 import matplotlib
 
 matplotlib.use("Agg")  # files only; notebooks may switch back with %matplotlib inline
@@ -68,9 +70,13 @@ def plot_overlay(results: dict, path=None, *, title=""):
 
 
 def finish_figure(fig, path=None, title: str = "", fontsize: int = 10):
-    """Title, layout and, with ``path``, write the PNG (110 dpi) and close the figure; returns ``fig``."""
+    """Title, layout and, with ``path``, write the PNG (110 dpi) and close the figure; returns ``fig``.
+
+    A long title (a scenario's description) is wrapped to the figure's width instead of being cut.
+    """
     if title:
-        fig.suptitle(title, fontsize=fontsize)
+        width = max(40, int(fig.get_figwidth() * 110 / fontsize))  # characters that fit at this size
+        fig.suptitle("\n".join(textwrap.wrap(title, width)), fontsize=fontsize)
     fig.tight_layout()
     if path is not None:
         fig.savefig(path, dpi=110)
