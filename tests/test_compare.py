@@ -89,11 +89,22 @@ def test_compare_bad_arguments(capsys, argv, fragment):
     assert fragment in err and len(err.strip().splitlines()) == 1
 
 
-@pytest.mark.parametrize("name", ["fig11", "fig11_delta0", "fig12", "fig12_lqr_surface"])
+@pytest.mark.parametrize("name", ["fig11", "fig11_delta0", "fig12_lqr_surface"])
 def test_fig11_fig12_criteria_in_the_nominal_model(name):
     e = run_experiment(name, None, write_files=False)
     assert e["agrees"], e.get("reason")
     assert judge(name, e["metrics"], e["status"], e["fell_at"])
+
+
+def test_fig12_nominal_settles_before_the_papers_window_after_the_papers_push():
+    """docs/comparison-controllers.md: after the 0.15 m push the nominal SMC does not fall and
+    settles before the paper's 20-35 s window, the one check it fails."""
+    e = run_experiment("fig12", None, write_files=False)
+    assert e["status"] == "completed" and e["fell_at"] is None
+    assert abs(e["metrics"]["push_displacement"] - 0.15) <= 0.03
+    assert e["metrics"]["settling_time"] < 20.0
+    assert not e["agrees"] and len(e["failed_checks"]) == 1
+    assert "settling_time" in e["failed_checks"][0]
 
 
 def test_ftpc_zero_region_leaves_a_steady_state_error_and_none_without():
