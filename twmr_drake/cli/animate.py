@@ -1,8 +1,8 @@
 """``twmr-drake animate``: simulate a built-in scenario and write a Meshcat animation
 (DIR/NAME.html).
 
-Simulate the built-in scenario NAME and write DIR/NAME.html: a self-contained Meshcat recording of
-the robot that plays in any browser.
+Simulate the built-in scenario NAME under a model profile (--profile nominal or hardware) and write
+DIR/NAME.html: a self-contained Meshcat recording of the robot that plays in any browser.
 """
 
 from __future__ import annotations
@@ -17,10 +17,12 @@ __all__ = ["register", "run"]
 
 
 def register(subparsers) -> None:
-    """Add ``animate NAME [--out DIR] [--fps F] [--mcap]`` to the ``twmr-drake`` sub-parsers."""
+    """Add ``animate NAME [--profile P] [--out DIR] [--fps F] [--mcap]`` to the ``twmr-drake``
+    sub-parsers."""
     p = cli.add_command(subparsers, "animate", run, __doc__)
     help = "a built-in scenario (twmr_drake.scenarios.builtin_scenario_names())"
     p.add_argument("name", metavar="NAME", help=help)
+    cli.add_profile(p)
     cli.add_out(p, ".", "output directory, created if missing (default .)")
     p.add_argument(
         "--fps",
@@ -33,16 +35,22 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    """Run ``animate``; an unknown NAME is refused before the output directory is made."""
+    """Run ``animate``; an unknown NAME or profile is refused before the output directory is
+    made."""
     names = scenarios.builtin_scenario_names()
     if args.name not in names:
         raise cli.CliError(f"unknown scenario {args.name!r}; known: {', '.join(names) or '(none)'}")
+    profile = cli.check_profile(args.profile)
     out = cli.output_directory(args.out)
     scenario = scenarios.builtin_scenario(args.name)  # a ScenarioError reaches main
-    result = simulate(scenario, compute_metrics=False)  # the animation needs no metrics
+    # The animation needs no metrics.
+    result = simulate(scenario, hardware=profile, compute_metrics=False)
     html = write_animation_html(result, out / f"{args.name}.html", fps=args.fps)
-    print(f"{html}  ({html.stat().st_size / 1e6:.1f} MB; {result.status}, {result.t[-1]:g} s)")
+    print(
+        f"{html}  ({html.stat().st_size / 1e6:.1f} MB; {profile}, {result.status}, "
+        f"{result.t[-1]:g} s)"
+    )
     if args.mcap:
-        log = write_mcap(out / f"{args.name}.mcap", result)
+        log = write_mcap(out / f"{args.name}.mcap", result, profile=profile, seed=scenario.seed)
         print(f"{log}  ({log.stat().st_size / 1e6:.2f} MB)")
     return 0

@@ -23,6 +23,7 @@ from twmr_drake.cli import (
     reproduce,
     roa,
     roa_map,
+    run,
     sensitivity,
     sweep,
 )
@@ -35,6 +36,7 @@ __all__ = ["main", "build_parser"]
 _COMMAND_MODULES = (
     design,
     reproduce,
+    run,
     bench,
     animate,
     compare,

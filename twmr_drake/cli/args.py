@@ -16,6 +16,9 @@ __all__ = [
     "Parser",
     "add_command",
     "add_out",
+    "out_argument",
+    "add_profile",
+    "check_profile",
     "add_profiles",
     "add_json",
     "add_workers",
@@ -66,10 +69,32 @@ def add_command(subparsers, name: str, run, doc: str, description: str | None = 
     return p
 
 
+def out_argument(text: str) -> str:
+    """An argparse ``type`` for ``--out``: a path that is not empty or only whitespace ("must be
+    a directory path, got ''"); an empty one would silently mean the working directory, or (for
+    commands whose ``--out`` is optional) no output at all."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"must be a directory path, got {text!r}")
+    return text
+
+
 def add_out(p, default: str | None, help: str | None = None) -> None:
-    """``--out DIR``, by default "output directory (default ./DEFAULT)"."""
+    """``--out DIR`` (checked by :func:`out_argument`), by default "output directory (default
+    ./DEFAULT)"."""
     help = help or f"output directory (default ./{default})"
-    p.add_argument("--out", default=default, metavar="DIR", help=help)
+    p.add_argument("--out", type=out_argument, default=default, metavar="DIR", help=help)
+
+
+def add_profile(p) -> None:
+    """``--profile P``, one profile (default nominal); :func:`check_profile` reads it."""
+    help = f"model profile: {', '.join(PROFILES)} (default nominal)"
+    p.add_argument("--profile", default="nominal", metavar="P", help=help)
+
+
+def check_profile(profile) -> str:
+    """A ``--profile`` value of :func:`add_profile`: a known profile ("unknown profile X; known:
+    ...")."""
+    return check_profiles([profile])[0]
 
 
 def add_profiles(p) -> None:
@@ -177,7 +202,10 @@ def check_profiles(profiles) -> tuple:
 
 
 def output_directory(path) -> Path:
-    """``--out``: create the directory (and parents); an error if it is a file or cannot be made."""
+    """``--out``: create the directory (and parents); an :class:`~twmr_drake.errors.OutputError` if
+    the path is empty, is a file or cannot be made."""
+    if not str(path).strip():
+        raise OutputError(f"--out must be a directory path, got {str(path)!r}")
     out = Path(path)
     if out.exists() and not out.is_dir():
         raise OutputError(f"--out {out} exists and is not a directory")

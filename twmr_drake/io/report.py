@@ -60,9 +60,7 @@ from twmr_drake.analysis.verdicts import (
     run_metrics,
     seeds_for,
 )
-from twmr_drake.io.animation import write_animation_html
-from twmr_drake.io.mcap import write_mcap
-from twmr_drake.io.plotting import plot_equivalent_gains, plot_result
+from twmr_drake.io.outputs import write_run_files, write_study_files
 from twmr_drake.io.sections import (
     ablation_section,
     agrees_cell,
@@ -72,7 +70,7 @@ from twmr_drake.io.sections import (
     verdict_section,
 )
 from twmr_drake.model.serialize import json_text, jsonable
-from twmr_drake.scenarios import Fuzzy, Linear, Scenario, dump_scenario
+from twmr_drake.scenarios import Fuzzy, Linear, Scenario
 from twmr_drake.sim.diagram import make_closed_loop
 from twmr_drake.sim.runner import simulate
 
@@ -176,8 +174,7 @@ def run_experiment(
         arrays, metrics = equivalent_gain_study(scenario)
         status, fell_at, result = "completed", None, None
         if write_files:
-            plot_equivalent_gains(arrays, out / f"{name}.png")
-            np.savez(out / f"{name}.npz", **arrays)
+            write_study_files(out, name, arrays, scenario)
     else:
         loop = make_closed_loop(scenario, hardware=profile)
         scenario = loop.scenario  # a push given by its displacement now has its solved force
@@ -188,18 +185,9 @@ def run_experiment(
             result.fell_at,
         )
         if write_files:
-            write_diagram(loop.diagram, out / f"{name}.dot")
-            plot_result(result, out / f"{name}.png")
-            np.savez(
-                out / f"{name}.npz",
-                **{k: result.arrays()[k] for k in ("t", "state", "reference", "torque")},
+            write_run_files(
+                out, name, result, diagram=loop.diagram, profile=profile, mcap=mcap, html=html
             )
-            if mcap:
-                write_mcap(out / f"{name}.mcap", result, profile=profile)
-            if html:
-                write_animation_html(result, out / f"{name}.html")
-    if write_files:
-        (out / f"{name}.yaml").write_text(dump_scenario(scenario))
     entry = _judged_entry(name, profile, metrics, status, fell_at, started)
     if entry["failed_checks"]:
         entry["reason"] = explain(
