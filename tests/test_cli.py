@@ -139,6 +139,7 @@ def test_every_option_has_help():
     assert set(sub.choices) == {
         "design",
         "reproduce",
+        "run",
         "bench",
         "animate",
         "compare",
@@ -201,3 +202,90 @@ def test_shared_options_and_checks():
         cli.check_names(["a", "c", "d"], ("a", "b"), "unknown thing")
     with pytest.raises(cli.CliError, match=r"\(none given\)"):
         cli.check_names([], ("a", "b"))
+
+
+def _commands_with_out() -> list[str]:
+    import argparse
+
+    from twmr_drake.cli.app import build_parser
+
+    (sub,) = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    return [
+        name
+        for name, parser in sub.choices.items()
+        if any("--out" in a.option_strings for a in parser._actions)
+    ]
+
+
+def test_these_commands_have_out():
+    assert set(_commands_with_out()) == {
+        "reproduce",
+        "run",
+        "animate",
+        "compare",
+        "roa",
+        "roa-map",
+        "sweep",
+        "calibrate",
+        "sensitivity",
+    }
+
+
+@pytest.mark.parametrize("value", ["", "  ", "\t"])
+@pytest.mark.parametrize("command", _commands_with_out())
+def test_empty_out_is_refused_by_every_command(capsys, command, value):
+    # argparse checks --out as it reads it, before the command's other (required) arguments.
+    with pytest.raises(SystemExit) as exc:
+        main([command, "--out", value])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1
+    assert f"argument --out: must be a directory path, got {value!r}" in err
+
+
+@pytest.mark.parametrize("value", ["", "   "])
+def test_output_directory_refuses_an_empty_path(value, tmp_path, monkeypatch):
+    from twmr_drake.cli import args as cli
+    from twmr_drake.errors import OutputError
+
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(OutputError, match=r"^--out must be a directory path, got "):
+        cli.output_directory(value)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.fixture
+def tiny_animation(monkeypatch):
+    """animate's built-in scenarios reduced to one, 'tiny' (a 0.5 s regulation run)."""
+    import twmr_drake.scenarios as scenarios
+
+    monkeypatch.setattr(scenarios, "builtin_scenario_names", lambda: ["tiny"])
+    monkeypatch.setattr(
+        scenarios,
+        "builtin_scenario",
+        lambda name: scenarios.Scenario(
+            name=name, duration=0.5, initial_state=[0.0, 0.0, 0.02, 0.0], seed=3
+        ),
+    )
+
+
+@pytest.mark.parametrize("profile", ["nominal", "hardware"])
+def test_animate_profile(tmp_path, capsys, tiny_animation, profile):
+    from twmr_drake.io.mcap import read_mcap, read_metadata
+
+    out = tmp_path / "anim"
+    assert main(["animate", "tiny", "--profile", profile, "--out", str(out), "--mcap"]) == 0
+    assert f"{profile}, completed" in capsys.readouterr().out
+    assert sorted(p.name for p in out.iterdir()) == ["tiny.html", "tiny.mcap"]
+    meta = read_metadata(out / "tiny.mcap")["run"]
+    assert (meta["profile"], meta["seed"]) == (profile, "3")
+    # Only the hardware profile's sensors are logged: the run used the profile asked for.
+    sensors = read_mcap(out / "tiny.mcap").get("/twmr/sensors", {}).get("log_time", [])
+    assert (len(sensors) > 0) == (profile == "hardware")
+
+
+def test_animate_unknown_profile_makes_no_directory(tmp_path, capsys, tiny_animation):
+    assert main(["animate", "tiny", "--profile", "hardwarez", "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert "unknown profile hardwarez; known: nominal, hardware" in err
+    assert not (tmp_path / "x").exists()
