@@ -353,3 +353,21 @@ def test_run_summary_and_markdown_row():
     )
     assert rule == "|" + "---|" * 9
     assert row == "| s | hardware | 4 | fell | 1.25 | 0.5 | — | 3 | 2.5 N from 1 s for 0.1 s |"
+
+
+def test_run_writes_what_reproduce_writes_for_the_same_scenario(tmp_path, capsys):
+    """One writer (io/outputs.py): a built-in scenario through ``run`` and through reproduce's
+    run_experiment gives the same files with the same arrays and effective scenario."""
+    from twmr_drake.io.report import run_experiment
+
+    (tmp_path / "a").mkdir()
+    run_experiment("fig7", tmp_path / "a", mcap=False)
+    path = Path(scenarios.__file__).parent / "fig7.yaml"
+    code, _, err = run_cli(["run", path, "--no-mcap", "--out", tmp_path / "b"], capsys)
+    assert code == 0, err
+    a, b = (sorted(p.name for p in (tmp_path / d).iterdir()) for d in "ab")
+    assert sorted(set(b) - set(a)) == ["run.md", "summary.json"] and set(a) <= set(b)
+    za, zb = (np.load(tmp_path / d / "fig7.npz") for d in "ab")
+    for key in outputs.RUN_ARRAYS:
+        np.testing.assert_array_equal(za[key], zb[key])
+    assert (tmp_path / "a" / "fig7.yaml").read_text() == (tmp_path / "b" / "fig7.yaml").read_text()
