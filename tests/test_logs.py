@@ -12,7 +12,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from twmr_drake.errors import JsonSchemaError
 from twmr_drake.io.mcap import (
     CHANNELS,
     SCHEMAS,
@@ -21,7 +20,6 @@ from twmr_drake.io.mcap import (
     read_mcap,
     read_metadata,
     simulation_arrays,
-    validate_json,
     write_mcap,
 )
 from twmr_drake.scenarios import (

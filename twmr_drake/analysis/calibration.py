@@ -86,6 +86,7 @@ from pathlib import Path
 
 import numpy as np
 
+from twmr_drake import files
 from twmr_drake.analysis.experiments import (
     EXPERIMENTS,
     REMARK1_HORIZON,
@@ -1392,7 +1393,7 @@ def write_outputs(
     ev = evidence(result)
     data = dict(result)
     data["evidence"] = ev
-    (out / "calibration.json").write_text(json_text(data, indent=1))
+    files.write_text(out / "calibration.json", json_text(data, indent=1))
 
     box = {p["name"]: Parameter.from_dict(p) for p in result["box"]}
     chosen = next(c for c in result["candidates"] if c["index"] == result["chosen"]["index"])
@@ -1664,4 +1665,4 @@ def write_outputs(
             lines.append(head + "Not fitted; reported for information, not counted as validation.")
     if notes:
         lines += ["", "## Notes", ""] + [f"- {t}" for t in notes]
-    (out / "calibration.md").write_text("\n".join(lines) + "\n")
+    files.write_text(out / "calibration.md", "\n".join(lines) + "\n")

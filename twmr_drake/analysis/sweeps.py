@@ -36,7 +36,6 @@ of trajectories per second at best.
 
 import dataclasses
 import math
-import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -45,6 +44,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
 
+from twmr_drake import files
 from twmr_drake.analysis import batch
 from twmr_drake.analysis.pool import process_map
 from twmr_drake.control.registry import CONTROLLER_NAMES
@@ -545,10 +545,54 @@ def _run_local(text: str, tasks, workers: int, progress: Progress):
     return results
 
 
+#: dask config for the LocalCluster: no HTTP routes on the scheduler or the workers (no dashboard
+#: pages, no JSON/info pages, no metrics).
+_NO_HTTP_ROUTES = {"distributed.scheduler.http.routes": [], "distributed.worker.http.routes": []}
+
+
+def _local_cluster(workers: int):
+    """A dask LocalCluster of ``workers`` single-threaded worker processes on 127.0.0.1, with the
+    dashboard off, and a Client of it: ``(cluster, client)``.
+
+    ``dashboard_address=None`` is the documented way to turn the scheduler's dashboard off (":0"
+    only moves it to a random port), but distributed still starts the scheduler's HTTP server
+    on 8787 and reports it as the "dashboard" service (dask/distributed issues 7207 and 8136): it
+    is closed here and its entry removed, so the cluster has no dashboard link and no HTTP port.
+    The workers' dashboards are off (``worker_dashboard_address=None``); their HTTP servers, which
+    distributed starts all the same, serve no route and are closed too once the workers run.
+    """
+    # dask stays optional (the [dask] extra): imported only when this backend is chosen
+    import dask  # noqa: PLC0415
+    from distributed import Client, LocalCluster  # noqa: PLC0415
+
+    with dask.config.set(_NO_HTTP_ROUTES):
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",  # never bind all interfaces
+            dashboard_address=None,
+            worker_dashboard_address=None,
+        )
+    _close_http(cluster.scheduler)
+    cluster.scheduler_info.get("services", {}).pop("dashboard", None)  # its cached copy
+    client = Client(cluster)
+    client.run(_close_http)  # on every worker: ``dask_worker`` is the Worker
+    return cluster, client
+
+
+def _close_http(dask_worker) -> None:
+    """Stop a dask server's HTTP server (a Scheduler's, or a Worker's when run by ``client.run``)
+    and remove its "dashboard" service entry."""
+    http = dask_worker.services.pop("dashboard", None)
+    if http is not None:
+        http.stop()
+
+
 def _run_dask(text: str, tasks, workers: int, scheduler: str | None, progress: Progress):
     try:
         # dask stays optional (the [dask] extra): imported only when this backend is chosen
-        from distributed import Client, LocalCluster, as_completed  # noqa: PLC0415
+        from distributed import Client, as_completed  # noqa: PLC0415
     except ImportError:
         raise RuntimeError(
             "the dask backend needs dask[distributed] (pip install 'twmr_drake[dask]')"
@@ -557,15 +601,7 @@ def _run_dask(text: str, tasks, workers: int, scheduler: str | None, progress: P
     if scheduler:
         client = Client(scheduler)
     else:
-        # Worker processes on this machine only: never bind all interfaces, no dashboard.
-        cluster = LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-        )
-        client = Client(cluster)
+        cluster, client = _local_cluster(workers)
     try:
         futures = client.map(
             run_task, [text] * len(tasks), [c for c, _ in tasks], [b for _, b in tasks], pure=False
@@ -695,7 +731,5 @@ def write_sweep(summary: dict, out) -> Path:
         ("sweep.md", format_table(summary)),
         ("sweep_config.yaml", summary["config"]),
     ):
-        tmp = out / (name + ".tmp")
-        tmp.write_text(text)
-        os.replace(tmp, out / name)
+        files.write_text(out / name, text)
     return out

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from twmr_drake import files
 from twmr_drake.analysis import calibration
 from twmr_drake.cli import args as cli
 from twmr_drake.errors import OutputError
@@ -168,12 +169,13 @@ def run(args) -> int:
     if args.write_profile:
         path = Path(args.write_profile)
         try:
-            path.write_text(
+            files.write_text(
+                path,
                 f"# Chosen by {calibration.command_line(result)} (see {out / 'calibration.md'})\n"
-                + dump_profile(calibration.chosen_profile(result))
+                + dump_profile(calibration.chosen_profile(result)),
             )
-        except OSError as err:
-            raise OutputError(f"cannot write --write-profile {path}: {err.strerror}") from None
+        except OutputError as err:
+            raise OutputError(f"--write-profile: {err}") from None
         print(f"wrote {path}")
     print(
         f"wrote {out / 'calibration.json'} and {out / 'calibration.md'} "

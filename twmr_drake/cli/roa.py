@@ -14,6 +14,7 @@ from __future__ import annotations
 import os
 import sys
 
+from twmr_drake import files
 from twmr_drake.analysis.roa import certificates
 from twmr_drake.analysis.roa.soundness import check_certificate, zoh_report
 from twmr_drake.cli import args as cli
@@ -70,8 +71,7 @@ def _write(out_dir: str, name: str, payload: dict) -> str:
     try:
         os.makedirs(out_dir, exist_ok=True)
         path = os.path.join(out_dir, f"roa_{name}.json")
-        with open(path, "w", encoding="utf-8") as fh:
-            fh.write(json_text(payload, indent=2) + "\n")
+        files.write_text(path, json_text(payload, indent=2) + "\n")
     except OSError as err:
         raise OutputError(f"cannot write to {out_dir!r}: {err}") from None
     return path

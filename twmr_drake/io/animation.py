@@ -32,7 +32,8 @@ import numpy as np
 from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatAnimation, MeshcatParams, Rgba
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
-from twmr_drake.io.mcap import atomic_output, robot_geometry, robot_kinematics, surface_point
+from twmr_drake.files import atomic_output
+from twmr_drake.io.mcap import robot_geometry, robot_kinematics, surface_point
 
 __all__ = [
     "DEFAULT_FPS",

@@ -5,6 +5,7 @@ one overlay figure per task (TASK.png)."""
 from collections.abc import Callable
 from pathlib import Path
 
+from twmr_drake import files
 from twmr_drake.analysis.compare import TASKS, comparison_metrics, task_scenario
 from twmr_drake.control.registry import CONTROLLER_NAMES
 from twmr_drake.io.plotting import plot_overlay
@@ -57,7 +58,7 @@ def compare(
         "tasks": list(tasks),
         "rows": rows,
     }
-    (out / "compare.json").write_text(json_text(summary, indent=2))
+    files.write_text(out / "compare.json", json_text(summary, indent=2))
     lines = [
         f"# Controller comparison ({profile} profile)",
         "",
@@ -77,6 +78,6 @@ def compare(
             f"{_fmt(r['steady_state_error'], '%+.3f')} | "
             f"{_fmt(r['iae_e1'])} | {_fmt(r['iae_e3'])} | {_fmt(r['control_effort'])} |"
         )
-    (out / "compare.md").write_text("\n".join(lines) + "\n")
+    files.write_text(out / "compare.md", "\n".join(lines) + "\n")
     progress(f"wrote {out}/compare.md, compare.json and one figure per task")
     return summary

@@ -25,8 +25,13 @@ their shortest round-tripping repr; NaN is written as ``null`` and read back as 
 refused).
 :func:`simulation_arrays` rebuilds the arrays of :meth:`SimulationResult.arrays` from it.
 
-A log is written under a temporary name in its directory and renamed when complete, so a run that
-fails or is killed midway never leaves a truncated file under the final name.
+A log is written under a temporary name in its directory and renamed when complete
+(:func:`twmr_drake.files.atomic_output`), so a run that fails or is killed midway never leaves a
+truncated file under the final name.
+
+``twmr_drake/io/foxglove_layout.json`` (:data:`LAYOUT_PATH`) is a Foxglove layout for these logs: a
+3D panel on /scene and /tf, plots of x, θ, u and the reference, and the estimate against the truth
+(Foxglove or Lichtblick: Layouts → Import from file).
 
 Frames (Foxglove, z up): x rightward, the axle along y, pitch θ > 0 (top of the body moving towards
 +x) is a positive rotation about +y, and so is the wheel's rolling angle x/r.  On a slope φ the
@@ -38,29 +43,28 @@ from __future__ import annotations
 import contextlib
 import json
 import math
-import os
 import platform
-import uuid
 from collections.abc import Callable, Iterator
 from importlib import metadata as _importlib_metadata
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from mcap.decoder import DecoderFactory
-from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import CompressionType, Writer
 
 from twmr_drake import __version__
 from twmr_drake.control.references import REFERENCE_NAMES, TrajectoryParams
-from twmr_drake.errors import JsonSchemaError, LogReadError
+from twmr_drake.errors import LogReadError
+from twmr_drake.files import atomic_output
 from twmr_drake.model.plant import STATE_NAMES, STATE_UNITS
 from twmr_drake.scenarios import dump_scenario
 
 __all__ = [
     "CHANNELS",
+    "LAYOUT_PATH",
     "EVENT_KINDS",
     "SETPOINT_TOLERANCE",
     "SCHEMAS",
@@ -70,12 +74,10 @@ __all__ = [
     "read_attachments",
     "simulation_arrays",
     "JsonDecoderFactory",
-    "validate_json",
     "robot_geometry",
     "robot_kinematics",
     "surface_point",
     "detect_events",
-    "atomic_output",
 ]
 
 #: |x − x_d| [m] below which a trajectory scenario counts as having reached its setpoint x_d.
@@ -116,7 +118,11 @@ _PRIMITIVES = {
 }
 
 
-# The foxglove.* schemas are those published in foxglove/schemas (jsonschema/*.json), key for key.
+# The foxglove.* schemas are built to the structure of those Foxglove publishes (the foxglove-sdk
+# repository's schemas/jsonschema/*.json, also the npm package @foxglove/schemas): the same titles,
+# types, properties, bounds and `required` lists (every field of a Foxglove message object is
+# required; time and duration objects have none).  tests/test_foxglove.py compares them with the
+# published files, descriptions and comments aside, and validates the messages against those files.
 def _typed(kind: str, description: str, **keywords) -> dict:
     return {"type": kind, **keywords, "description": description}
 
@@ -129,6 +135,7 @@ def _object(title: str, description: str, properties: dict, well_known: bool = F
         **comment,
         "type": "object",
         "properties": properties,
+        "required": list(properties),
     }
 
 
@@ -495,95 +502,9 @@ CHANNELS: dict[str, str] = {
     "/scene": "foxglove.SceneUpdate",
 }
 
-
-# ==================================================================== a small JSON-schema validator
-_KNOWN_KEYWORDS = frozenset(
-    "type properties required additionalProperties items minItems maxItems minimum maximum enum "
-    "const oneOf title description $comment contentEncoding".split()
-)
-
-_TYPE_CHECKS = {
-    "null": lambda v: v is None,
-    "boolean": lambda v: isinstance(v, bool),
-    "integer": lambda v: (
-        (isinstance(v, int) and not isinstance(v, bool))
-        or (isinstance(v, float) and v.is_integer())
-    ),
-    "number": lambda v: isinstance(v, (int, float)) and not isinstance(v, bool),
-    "string": lambda v: isinstance(v, str),
-    "array": lambda v: isinstance(v, list),
-    "object": lambda v: isinstance(v, dict),
-}
-
-
-def _is_type(value: Any, kind: str) -> bool:
-    if kind not in _TYPE_CHECKS:
-        raise JsonSchemaError(f"unsupported schema type {kind!r}")
-    return _TYPE_CHECKS[kind](value)
-
-
-def validate_json(instance: Any, schema: dict, path: str = "$") -> None:
-    """Check a decoded JSON value (as ``json.loads`` returns it; at JSON path ``path``) against the
-    subset of JSON Schema these logs use; a :class:`JsonSchemaError` names the first violation.
-
-    Supported keywords: ``type`` (one or a list), ``properties``, ``required``,
-    ``additionalProperties`` (boolean), ``items``, ``minItems``, ``maxItems``, ``minimum``,
-    ``maximum``, ``enum``, ``const`` and ``oneOf``; annotations (``title``, ``description``,
-    ``$comment``, ``contentEncoding``) are ignored.  Any other keyword raises, so the subset cannot
-    silently grow.
-    """
-    unknown = set(schema) - _KNOWN_KEYWORDS
-    if unknown:
-        raise JsonSchemaError(f"{path}: unsupported schema keyword(s) {sorted(unknown)}")
-    if "type" in schema:
-        kinds = schema["type"] if isinstance(schema["type"], list) else [schema["type"]]
-        if not any(_is_type(instance, k) for k in kinds):
-            raise JsonSchemaError(f"{path}: {instance!r} is not of type {' or '.join(kinds)}")
-    if "const" in schema and not (
-        instance == schema["const"] and type(instance) is type(schema["const"])
-    ):
-        raise JsonSchemaError(f"{path}: {instance!r} is not {schema['const']!r}")
-    if "enum" in schema and instance not in schema["enum"]:
-        raise JsonSchemaError(f"{path}: {instance!r} is not one of {schema['enum']!r}")
-    if "oneOf" in schema:
-        matches = 0
-        for option in schema["oneOf"]:
-            try:
-                validate_json(instance, option, path)
-                matches += 1
-            except JsonSchemaError:
-                pass
-        if matches != 1:
-            raise JsonSchemaError(
-                f"{path}: {instance!r} matches {matches} of the oneOf options, not exactly 1"
-            )
-    is_number = isinstance(instance, (int, float)) and not isinstance(instance, bool)
-    if is_number and "minimum" in schema and instance < schema["minimum"]:
-        raise JsonSchemaError(
-            f"{path}: {instance!r} is less than the minimum {schema['minimum']!r}"
-        )
-    if is_number and "maximum" in schema and instance > schema["maximum"]:
-        raise JsonSchemaError(
-            f"{path}: {instance!r} is greater than the maximum {schema['maximum']!r}"
-        )
-    if isinstance(instance, dict):
-        props = schema.get("properties", {})
-        for key in schema.get("required", ()):
-            if key not in instance:
-                raise JsonSchemaError(f"{path}: required property {key!r} is missing")
-        for key, value in instance.items():
-            if key in props:
-                validate_json(value, props[key], f"{path}.{key}")
-            elif schema.get("additionalProperties", True) is False:
-                raise JsonSchemaError(f"{path}: additional property {key!r} is not allowed")
-    if isinstance(instance, list):
-        if "minItems" in schema and len(instance) < schema["minItems"]:
-            raise JsonSchemaError(f"{path}: {len(instance)} items, fewer than {schema['minItems']}")
-        if "maxItems" in schema and len(instance) > schema["maxItems"]:
-            raise JsonSchemaError(f"{path}: {len(instance)} items, more than {schema['maxItems']}")
-        if "items" in schema:
-            for i, value in enumerate(instance):
-                validate_json(value, schema["items"], f"{path}[{i}]")
+#: The Foxglove layout shipped with the package (package data): a 3D panel on /scene and /tf, plots
+#: of x, θ, u and the reference, the estimate against the truth, the event log.
+LAYOUT_PATH = Path(__file__).with_name("foxglove_layout.json")
 
 
 # ========================================================================= robot geometry and poses
@@ -680,32 +601,6 @@ def detect_events(result) -> list[dict]:
     add(max(t1, float(result.fell_at or t1)), "run_end", f"run end: {result.status}", level=level)
     order = {k: i for i, k in enumerate(EVENT_KINDS)}
     return sorted(events, key=lambda e: (e["t"], order[e["kind"]]))
-
-
-# ============================================================================ atomic output
-@contextlib.contextmanager
-def atomic_output(path) -> Iterator[Any]:
-    """A binary file, open for writing, that appears under ``path`` (whose directory must exist)
-    only once the block completes.
-
-    The data go to a uniquely named temporary file in the same directory, which is flushed, fsynced
-    and renamed over ``path`` (``os.replace``, atomic on POSIX and Windows) when the block exits
-    normally; on an exception it is removed and ``path`` is left as it was.  A process killed midway
-    leaves at most a ``.NAME.*.tmp`` file, never a truncated ``NAME``.
-    """
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0), 0o666)
-    try:
-        with os.fdopen(fd, "wb") as stream:
-            yield stream
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
 
 
 # ============================================================================ writing
@@ -878,7 +773,7 @@ def _scene_update(result, stamp: dict) -> dict:
     return {"deletions": [], "entities": [ground, body, wheels, pole]}
 
 
-def write_mcap(path, result, *, profile: str = "nominal", seed: int | None = None) -> Path:
+def write_mcap(path, result, *, profile: str = "nominal") -> Path:
     """Write a run (a SimulationResult) as an MCAP log (JSON messages, jsonschema schemas, zstd
     chunks) at ``path`` (its directory must exist), atomically: an existing file is replaced only
     once the new log is complete.  Returns ``path``.
@@ -886,9 +781,10 @@ def write_mcap(path, result, *, profile: str = "nominal", seed: int | None = Non
     ``result.extras["sensors"]``, a dict of arrays sampled at ``result.t`` (or at its own ``"t"``
     entry) such as ``encoder_counts`` (N,), ``accel_codes`` (N, 2), ``gyro_code`` (N,), goes to
     the channel "/twmr/sensors" when present; a missing dict or entry is skipped.  ``profile``
-    (the model profile the run used) and ``seed`` (``"none"`` when not given) go to the metadata.  A
-    ValueError: arrays of the wrong shape, a negative or non-finite time, or an infinite value (NaN
-    is logged as ``null``).
+    (the model profile the run used) and the scenario's sensor-noise seed (``result.scenario.seed``,
+    the one home of the run's seed) go to the metadata.  A ValueError: arrays of the wrong shape, a
+    negative or non-finite time, or an infinite value (NaN is logged as ``null``).  Stale temporary
+    files of crashed writers in the directory are removed (:mod:`twmr_drake.files`).
     """
     path = Path(path)
     series = _as_series(result)
@@ -975,7 +871,7 @@ def write_mcap(path, result, *, profile: str = "nominal", seed: int | None = Non
         "mcap_version": _version("mcap"),
         "numpy_version": np.__version__,
         "python_version": platform.python_version(),
-        "seed": "none" if seed is None else str(seed),
+        "seed": str(int(scenario.seed)),
         "profile": str(profile),
         "status": str(result.status),
         "fell_at": "" if result.fell_at is None else repr(float(result.fell_at)),
@@ -1044,30 +940,48 @@ class JsonDecoderFactory(DecoderFactory):
         return json.loads if message_encoding == "json" else None
 
 
-def _leaf_kind(schema: dict) -> str:
-    kinds = schema.get("type")
-    kinds = kinds if isinstance(kinds, list) else [kinds]
+_MAGIC = b"\x89MCAP0\r\n"  # the 8 bytes at the start and at the end of every MCAP file
+_MISSING = object()
+
+
+class _Leaf(NamedTuple):
+    """What read_mcap accepts for one flattened field: a JSON kind ("number", "integer", "boolean",
+    "string", "array", "object" or "any"), whether null is allowed, the kind of an array's items
+    (or None), whether they may be null, and the allowed values of an enumeration (or None)."""
+
+    kind: str
+    nullable: bool = False
+    item: str | None = None
+    item_nullable: bool = False
+    choices: frozenset | None = None
+
+
+_KINDS = ("integer", "number", "boolean", "string", "array", "object")
+
+
+def _leaf(schema: dict) -> _Leaf:
     if "oneOf" in schema and all(isinstance(o.get("const"), int) for o in schema["oneOf"]):
-        return "integer"
-    for kind in ("integer", "number", "boolean", "string"):
-        if kind in kinds:
-            return kind
-    if "array" in kinds:
-        item = schema.get("items", {})
-        sub = "object" if item.get("type") in ("object", "array") else _leaf_kind(item)
-        return f"array:{sub}" if sub in ("integer", "number", "boolean") else "object"
-    return "object"
+        return _Leaf("integer", choices=frozenset(o["const"] for o in schema["oneOf"]))
+    types = schema.get("type")
+    types = types if isinstance(types, list) else [types]
+    kind = next((k for k in _KINDS if k in types), "any")
+    if kind != "array":
+        return _Leaf(kind, "null" in types)
+    item = _leaf(schema.get("items", {}))
+    scalar = item.kind in ("integer", "number", "boolean")
+    return _Leaf("array", "null" in types, item.kind if scalar else None, item.nullable)
 
 
-def _leaves(schema: dict, prefix: str = "") -> dict[str, str]:
-    """Flattened field name → kind of a schema's object properties (nested names joined by '.')."""
+def _leaves(schema: dict, prefix: str = "") -> dict[str, _Leaf]:
+    """Flattened field name → :class:`_Leaf` of a schema's object properties (nested names joined
+    by '.')."""
     out = {}
     for key, sub in schema.get("properties", {}).items():
         name = f"{prefix}{key}"
         if sub.get("type") == "object" and "properties" in sub:
             out.update(_leaves(sub, name + "."))
         else:
-            out[name] = _leaf_kind(sub)
+            out[name] = _leaf(sub)
     return out
 
 
@@ -1075,45 +989,157 @@ def _get(message: dict, dotted: str):
     value: Any = message
     for part in dotted.split("."):
         if not isinstance(value, dict) or part not in value:
-            return None
+            return _MISSING
         value = value[part]
     return value
+
+
+def _is(value, kind: str) -> bool:
+    """Whether a decoded JSON value is of a JSON Schema kind (an integer-valued float counts as an
+    integer, as JSON Schema has it; a boolean is not a number)."""
+    if kind == "number":
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if kind == "integer":
+        return (isinstance(value, int) and not isinstance(value, bool)) or (
+            isinstance(value, float) and value.is_integer()
+        )
+    kinds = {"boolean": bool, "string": str, "array": list, "object": dict}
+    return kind == "any" or isinstance(value, kinds[kind])
+
+
+def _json_kind(value) -> str:
+    if value is None:
+        return "null"
+    for kind in ("boolean", "integer", "number", "string", "array", "object"):
+        if _is(value, kind):
+            return kind
+    return type(value).__name__
+
+
+def _check(value, leaf: _Leaf) -> str | None:
+    """Why a field's value does not fit its leaf (None if it does)."""
+    if value is _MISSING:
+        return "is missing"
+    if value is None:
+        return None if leaf.nullable else f"is null, expected {leaf.kind}"
+    if not _is(value, leaf.kind):
+        return f"is {_json_kind(value)} {json.dumps(value)[:40]}, expected {leaf.kind}"
+    if leaf.choices is not None and value not in leaf.choices:
+        return f"is {value!r}, not one of {sorted(leaf.choices)}"
+    if leaf.item is not None:
+        for i, e in enumerate(value):
+            if e is None and leaf.item_nullable:
+                continue
+            if e is None or not _is(e, leaf.item):
+                return f"item {i} is {_json_kind(e)}, expected {leaf.item}"
+    return None
 
 
 _DTYPES = {"integer": np.int64, "boolean": bool, "string": str}
 
 
-def _column(values: list, kind: str) -> np.ndarray:
-    if kind == "number":
+def _column(values: list, leaf: _Leaf) -> np.ndarray:
+    """One field's values (checked by :func:`_check`) as an array."""
+    if leaf.kind == "number":
         return np.array([math.nan if v is None else v for v in values], dtype=float)
-    if kind in _DTYPES:
-        return np.array(values, dtype=object if None in values else _DTYPES[kind])
-    if kind.startswith("array:"):
-        sub = kind.split(":", 1)[1]
-        lengths = {len(v) for v in values if v is not None}
-        if len(lengths) == 1 and None not in values:
-            if sub == "number":
-                return np.array(
-                    [[math.nan if e is None else e for e in v] for v in values], dtype=float
-                )
-            if all(e is not None for v in values for e in v):
-                return np.array(values, dtype=np.int64 if sub == "integer" else bool)
+    if leaf.kind in _DTYPES and None not in values:
+        return np.array(values, dtype=_DTYPES[leaf.kind])
+    if leaf.item is not None and None not in values and len({len(v) for v in values}) == 1:
+        if leaf.item == "number":
+            return np.array(
+                [[math.nan if e is None else e for e in v] for v in values], dtype=float
+            ).reshape(len(values), -1)
+        if not leaf.item_nullable:
+            dtype = _DTYPES[leaf.item]
+            return np.array(values, dtype=dtype).reshape(len(values), -1)
     out = np.empty(len(values), dtype=object)
     out[:] = values
     return out
 
 
+def _reject_constant(name: str):
+    raise ValueError(f"{name} is not JSON")  # json.loads would otherwise accept NaN and Infinity
+
+
+def _check_file(path: Path) -> None:
+    """A LogReadError unless ``path`` is a regular file that starts and ends with the MCAP magic."""
+    try:
+        size = path.stat().st_size
+        if not path.is_file():
+            raise LogReadError(f"cannot read MCAP log {path}: not a regular file")
+        with open(path, "rb") as f:
+            head = f.read(len(_MAGIC))
+            f.seek(max(size - len(_MAGIC), 0))
+            tail = f.read(len(_MAGIC))
+    except OSError as err:
+        raise LogReadError(f"cannot read MCAP log {path}: {err.strerror or err}") from None
+    if size == 0:
+        raise LogReadError(f"cannot read MCAP log {path}: the file is empty, not an MCAP file")
+    if head != _MAGIC:
+        raise LogReadError(
+            f"cannot read MCAP log {path}: not an MCAP file (it does not start with the MCAP magic)"
+        )
+    if size < 2 * len(_MAGIC) or tail != _MAGIC:
+        raise LogReadError(
+            f"cannot read MCAP log {path}: truncated ({size} bytes, no MCAP end magic; "
+            "was the writer interrupted?)"
+        )
+
+
+def _damaged(path: Path, err: Exception) -> LogReadError:
+    detail = str(err).splitlines()[0] if str(err) else ""
+    what = type(err).__name__ + (f": {detail}" if detail else "")
+    return LogReadError(f"cannot read MCAP log {path}: damaged MCAP data ({what})")
+
+
+def _guarded(path: Path, records: Iterator) -> Iterator:
+    """The records of an mcap reader iterator; whatever the reader raises on damaged data (mcap's
+    errors, zstd or lz4 errors, OSError, struct errors — no one base class) becomes a LogReadError
+    naming the file.  Only the reader's own calls are guarded, so bugs elsewhere stay visible."""
+    while True:
+        try:
+            record = next(records)
+        except StopIteration:
+            return
+        except Exception as err:  # noqa: BLE001 - see the docstring
+            raise _damaged(path, err) from err
+        yield record
+
+
 @contextlib.contextmanager
-def _reading(path) -> Iterator[Any]:
-    """The log opened for reading; what the mcap reader or JSON decoding rejects becomes a
-    :class:`~twmr_drake.errors.LogReadError` naming the file."""
+def _reader(path) -> Iterator[Any]:
+    """A checked (:func:`_check_file`) MCAP reader over ``path`` with CRC validation."""
+    path = Path(path)
+    _check_file(path)
     with open(path, "rb") as f:
         try:
-            yield f
-        except (McapError, ValueError) as err:
-            if isinstance(err, LogReadError):
-                raise
-            raise LogReadError(f"cannot read MCAP log {path}: {err}") from err
+            reader = make_reader(f, validate_crcs=True)
+        except Exception as err:  # noqa: BLE001 - as in _guarded
+            raise _damaged(path, err) from err
+        yield reader
+
+
+def _channel_leaves(path: Path, channel, schema) -> dict[str, _Leaf]:
+    """The leaves of a channel's schema; a LogReadError for an encoding read_mcap does not know."""
+    where = f"cannot read MCAP log {path}: channel {channel.topic}"
+    if channel.message_encoding != MessageEncoding.JSON:
+        raise LogReadError(
+            f"{where} has message encoding {channel.message_encoding!r}; only 'json' is read"
+        )
+    if schema is None:
+        raise LogReadError(f"{where} has no schema; a JSON schema is needed to read it")
+    if schema.encoding != SchemaEncoding.JSONSchema:
+        raise LogReadError(
+            f"{where}: unknown schema encoding {schema.encoding!r} of schema {schema.name!r}; "
+            "only 'jsonschema' is read"
+        )
+    try:
+        data = json.loads(schema.data, parse_constant=_reject_constant)
+    except ValueError as err:
+        raise LogReadError(f"{where}: schema {schema.name!r} is not valid JSON ({err})") from None
+    if not isinstance(data, dict):
+        raise LogReadError(f"{where}: schema {schema.name!r} is not a JSON object")
+    return _leaves(data)
 
 
 def read_mcap(path) -> dict[str, dict[str, np.ndarray]]:
@@ -1122,54 +1148,84 @@ def read_mcap(path) -> dict[str, dict[str, np.ndarray]]:
     Returns ``{topic: {field: array}}`` for every channel of the file (also those without messages,
     with empty arrays).  Each channel has ``log_time`` (int64 [ns]) and its message fields, nested
     objects flattened with dots (``timestamp.sec``, ``translation.x``, ``rotation.w``); the schema's
-    types decide the dtype: ``number`` → float64 (``null`` → NaN), ``integer`` → int64, ``string``
-    → str, arrays of numbers → 2-D arrays, anything else (SceneUpdate entities) → object arrays of
-    the decoded JSON.  Messages are in file order, which is time order.
+    types decide the dtype: ``number`` → float64 (``null``, where the schema allows it, → NaN),
+    ``integer`` → int64, ``string`` → str, arrays of numbers → 2-D arrays, anything else
+    (SceneUpdate entities) → object arrays of the decoded JSON.  Messages are in file order, which
+    is time order.
+
+    Every message is checked against its channel's schema: each property (also those the schema
+    does not list as required) must be present and of the schema's type.  Anything else raises a
+    :class:`~twmr_drake.errors.LogReadError` (the only error raised) whose one line names the file
+    and what is wrong: not a readable file, not an MCAP file, truncated, damaged data, an encoding
+    other than JSON messages with JSON schemas, a message that is not a JSON object, a missing field
+    or a field of the wrong type (so a malformed message never comes back as NaN).
     """
-    kinds: dict[str, dict[str, str]] = {}  # topic → field → kind
+    path = Path(path)
+    leaves: dict[str, dict[str, _Leaf]] = {}  # topic → field → leaf
     columns: dict[str, dict[str, list]] = {}  # topic → "log_time" and field → values
 
-    def add_channel(topic: str, schema) -> None:
-        kinds[topic] = _leaves(
-            json.loads(schema.data) if schema is not None and schema.data else {}
-        )
-        columns[topic] = {name: [] for name in ("log_time", *kinds[topic])}
+    def add_channel(channel, schema) -> None:
+        leaves[channel.topic] = _channel_leaves(path, channel, schema)
+        columns[channel.topic] = {name: [] for name in ("log_time", *leaves[channel.topic])}
 
-    with _reading(path) as f:
-        reader = make_reader(f, decoder_factories=[JsonDecoderFactory()])
-        summary = reader.get_summary()
+    with _reader(path) as reader:
+        summary = next(_guarded(path, _summary(reader)))
         if summary is not None:
             for channel in summary.channels.values():
-                add_channel(channel.topic, summary.schemas.get(channel.schema_id))
-        for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
-            if channel.topic not in kinds:
-                add_channel(channel.topic, schema)
-            cols = columns[channel.topic]
+                add_channel(channel, summary.schemas.get(channel.schema_id))
+        counts: dict[str, int] = {}
+        for schema, channel, message in _guarded(path, reader.iter_messages(log_time_order=False)):
+            topic = channel.topic
+            if topic not in leaves:
+                add_channel(channel, schema)
+            k = counts[topic] = counts.get(topic, -1) + 1
+            where = f"cannot read MCAP log {path}: message {k} on {topic}"
+            try:
+                decoded = json.loads(message.data, parse_constant=_reject_constant)
+            except (ValueError, UnicodeDecodeError) as err:
+                raise LogReadError(f"{where} is not valid JSON ({err})") from None
+            if not isinstance(decoded, dict):
+                raise LogReadError(f"{where} is {_json_kind(decoded)}, not a JSON object")
+            cols = columns[topic]
             cols["log_time"].append(message.log_time)
-            for name in kinds[channel.topic]:
-                cols[name].append(_get(decoded, name))
+            for name, leaf in leaves[topic].items():
+                value = _get(decoded, name)
+                problem = _check(value, leaf)
+                if problem is not None:
+                    raise LogReadError(f"{where}: field {name!r} {problem}")
+                cols[name].append(value)
     return {
         topic: {
             name: np.array(values, dtype=np.int64)
             if name == "log_time"
-            else _column(values, kinds[topic][name])
+            else _column(values, leaves[topic][name])
             for name, values in cols.items()
         }
         for topic, cols in columns.items()
     }
 
 
+def _summary(reader) -> Iterator:
+    """The reader's summary (None when the file has none), as an iterator for :func:`_guarded`."""
+    yield reader.get_summary()
+
+
 def read_metadata(path) -> dict[str, dict[str, str]]:
-    """The metadata records of an MCAP file, ``{name: {key: value}}`` (e.g. ``["run"]["seed"]``)."""
-    with _reading(path) as f:
-        return {m.name: dict(m.metadata) for m in make_reader(f).iter_metadata()}
+    """The metadata records of an MCAP file, ``{name: {key: value}}`` (e.g. ``["run"]["seed"]``);
+    a damaged file raises :class:`~twmr_drake.errors.LogReadError` as in :func:`read_mcap`."""
+    path = Path(path)
+    with _reader(path) as reader:
+        return {m.name: dict(m.metadata) for m in _guarded(path, reader.iter_metadata())}
 
 
 def read_attachments(path) -> dict[str, tuple[str, bytes]]:
     """The attachments of an MCAP file, ``{name: (media_type, data)}``, e.g.
-    ``["scenario.yaml"]``."""
-    with _reading(path) as f:
-        return {a.name: (a.media_type, bytes(a.data)) for a in make_reader(f).iter_attachments()}
+    ``["scenario.yaml"]``; a damaged file raises :class:`~twmr_drake.errors.LogReadError`."""
+    path = Path(path)
+    with _reader(path) as reader:
+        return {
+            a.name: (a.media_type, bytes(a.data)) for a in _guarded(path, reader.iter_attachments())
+        }
 
 
 def simulation_arrays(log: dict) -> dict[str, np.ndarray]:

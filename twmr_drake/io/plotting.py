@@ -4,6 +4,8 @@ import textwrap
 
 import matplotlib.pyplot as plt  # the backend is the user's (the command line selects Agg)
 
+from twmr_drake import files
+
 __all__ = ["plot_result", "plot_equivalent_gains", "plot_overlay", "finish_figure"]
 
 _LABELS = ("x [m]", "ẋ [m/s]", "θ [rad]", "θ̇ [rad/s]")
@@ -84,6 +86,6 @@ def finish_figure(fig, path=None, title: str = "", fontsize: int = 10):
         fig.suptitle("\n".join(textwrap.wrap(title, width)), fontsize=fontsize)
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=110)
+        files.save_figure(fig, path, dpi=110)
         plt.close(fig)
     return fig

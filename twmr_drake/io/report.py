@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
+from twmr_drake import files
 from twmr_drake.analysis.calibration import FIT_SET, VALIDATION_SET
 from twmr_drake.analysis.experiments import (
     EXPERIMENTS,
@@ -177,7 +178,7 @@ def run_experiment(
         status, fell_at, result = "completed", None, None
         if write_files:
             plot_equivalent_gains(arrays, out / f"{name}.png")
-            np.savez(out / f"{name}.npz", **arrays)
+            files.save_npz(out / f"{name}.npz", **arrays)
     else:
         loop = make_closed_loop(scenario, hardware=profile)
         scenario = loop.scenario  # a push given by its displacement now has its solved force
@@ -190,7 +191,7 @@ def run_experiment(
         if write_files:
             write_diagram(loop.diagram, out / f"{name}.dot")
             plot_result(result, out / f"{name}.png")
-            np.savez(
+            files.save_npz(
                 out / f"{name}.npz",
                 **{k: result.arrays()[k] for k in ("t", "state", "reference", "torque")},
             )
@@ -199,7 +200,7 @@ def run_experiment(
             if html:
                 write_animation_html(result, out / f"{name}.html")
     if write_files:
-        (out / f"{name}.yaml").write_text(dump_scenario(scenario))
+        files.write_text(out / f"{name}.yaml", dump_scenario(scenario))
     entry = _judged_entry(name, profile, metrics, status, fell_at, started)
     if entry["failed_checks"]:
         entry["reason"] = explain(
@@ -220,7 +221,7 @@ def _evaluated_entry(name: str, out: Path | None, profile: str) -> dict:
     started = time.perf_counter()
     metrics, status, fell_at = exp.evaluate(profile)
     if out is not None:
-        (out / f"{name}.json").write_text(json_text(metrics, indent=2))
+        files.write_text(out / f"{name}.json", json_text(metrics, indent=2))
     entry = _judged_entry(name, profile, metrics, status, fell_at, started)
     if entry["failed_checks"]:
         entry["reason"] = f"failed: {'; '.join(entry['failed_checks'])}."
@@ -249,15 +250,12 @@ def write_diagram(diagram, path: Path) -> Path:
     """The diagram's Graphviz source (``GetGraphvizString``) at ``path``, and an SVG beside it when
     Graphviz's ``dot`` is installed."""
     path = Path(path)
-    path.write_text(diagram.GetGraphvizString(max_depth=1))
+    files.write_text(path, diagram.GetGraphvizString(max_depth=1))
     dot = shutil.which("dot")
     if dot is not None:
-        subprocess.run(
-            [dot, "-Tsvg", str(path), "-o", str(path.with_suffix(".svg"))],
-            check=False,
-            capture_output=True,
-            timeout=60,
-        )
+        svg = subprocess.run([dot, "-Tsvg", str(path)], capture_output=True, timeout=60)
+        if svg.returncode == 0:
+            files.write_bytes(path.with_suffix(".svg"), svg.stdout)
     return path
 
 
@@ -388,7 +386,7 @@ def write_report(summary: dict, path: Path) -> None:
                 "</details>",
                 "",
             ]
-    path.write_text("\n".join(lines) + "\n")
+    files.write_text(path, "\n".join(lines) + "\n")
 
 
 def _push_section(exps: list) -> list:
@@ -774,7 +772,7 @@ def reproduce(
         "busiest_worker_cpu_s": max(cpu.values(), default=0.0),
         "processes": len(cpu),
     }
-    (out / "summary.json").write_text(json_text(summary, indent=2))
+    files.write_text(out / "summary.json", json_text(summary, indent=2))
     write_report(summary, out / "report.md")
     t = summary["timing"]
     progress(

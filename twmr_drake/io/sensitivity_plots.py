@@ -19,7 +19,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from twmr_drake.analysis.sensitivity import markdown
-from twmr_drake.io.mcap import atomic_output
+from twmr_drake.files import atomic_output
 from twmr_drake.model.serialize import json_text
 
 __all__ = ["FILES", "plot_sensitivity", "write_sensitivity"]

@@ -47,6 +47,7 @@ from pydrake.math import RealContinuousLyapunovEquation
 from pydrake.solvers import MathematicalProgram
 from pydrake.symbolic import Polynomial, Variables
 
+from twmr_drake import files
 from twmr_drake.analysis.roa.loop import (
     FuzzyLaw,
     LinearLaw,
@@ -233,9 +234,7 @@ class Certificate:
         """Write ``<directory>/roa_<controller>.json``; returns the path."""
         os.makedirs(directory, exist_ok=True)
         path = os.path.join(directory, f"roa_{self.controller}.json")
-        with open(path, "w", encoding="utf-8") as fh:
-            fh.write(self.to_json())
-            fh.write("\n")
+        files.write_text(path, self.to_json() + "\n")
         return path
 
     def summary(self) -> str:

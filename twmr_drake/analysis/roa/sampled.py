@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from twmr_drake import files
 from twmr_drake.analysis import batch
 from twmr_drake.analysis.batch import OUTCOMES, SettleCriteria
 from twmr_drake.control.registry import CONTROLLER_NAMES
@@ -426,7 +427,4 @@ def save_json(maps, path) -> None:
         data = {k: v.to_dict() for k, v in maps.items()}
     else:
         data = [m.to_dict() for m in maps]
-    p = Path(path)
-    tmp = p.with_suffix(p.suffix + ".tmp")
-    tmp.write_text(json_text(data, indent=1))
-    tmp.replace(p)
+    files.write_text(Path(path), json_text(data, indent=1))
