@@ -1,5 +1,5 @@
-"""MCAP logs: exact round trip, schemas, Foxglove messages, atomic writing, metadata,
-attachment."""
+"""MCAP logs: exact round trip, schemas, Foxglove messages, atomic writing, metadata and its seed,
+attachment, and read_mcap's one error for damaged files and malformed messages."""
 
 import json
 import math
@@ -9,9 +9,13 @@ import sys
 import textwrap
 from pathlib import Path
 
+import jsonschema
 import numpy as np
 import pytest
+from mcap.writer import Writer
 
+from twmr_drake.errors import LogReadError
+from twmr_drake.files import TEMP_SUFFIX
 from twmr_drake.io.mcap import (
     CHANNELS,
     SCHEMAS,
@@ -49,7 +53,7 @@ FIXED_TOPICS = {
 
 
 def make_result(
-    n=400, *, seed=0, sensors=True, fell=False, reference=None, push=True
+    n=400, *, seed=0, sensors=True, fell=False, reference=None, push=True, scenario_seed=0
 ) -> SimulationResult:
     """A SimulationResult with synthetic arrays, including awkward floats."""
     rng = np.random.default_rng(seed)
@@ -72,6 +76,7 @@ def make_result(
         controller=Fuzzy(),
         reference=reference,
         push=Push(start=1.0, force=10.0, duration=0.1) if push else None,
+        seed=scenario_seed,
     )
     extras = {}
     if sensors:
@@ -127,7 +132,8 @@ def result():
 
 @pytest.fixture
 def log_path(tmp_path, result):
-    return write_mcap(tmp_path / "run.mcap", result, profile="nominal", seed=42)
+    result.scenario.seed = 42
+    return write_mcap(tmp_path / "run.mcap", result, profile="nominal")
 
 
 # ----------------------------------------------------------------------------- round trip
@@ -213,26 +219,18 @@ def test_bad_arrays_are_refused(tmp_path, bad, match):
 
 # ----------------------------------------------------------------------------- schemas
 def test_every_message_satisfies_its_schema(log_path):
+    """Every message against the schema record of its channel (jsonschema; the Foxglove channels
+    against Foxglove's published files: tests/test_foxglove.py)."""
     messages = raw_messages(log_path)
     assert len(messages) > 9 * 400
-    seen = set()
-    for topic, schema, decoded, _ in messages:
-        validate_json(decoded, schema, topic)
-        seen.add(topic)
-    assert seen == FIXED_TOPICS | {"/twmr/sensors"}
-
-
-def test_messages_against_jsonschema_if_available(log_path):
-    jsonschema = pytest.importorskip(
-        "jsonschema"
-    )  # not a dependency; present here through nbformat
     validators = {}
-    for topic, schema, decoded, _ in raw_messages(log_path):
+    for topic, schema, decoded, _ in messages:
         if topic not in validators:
             jsonschema.Draft7Validator.check_schema(schema)
             validators[topic] = jsonschema.Draft7Validator(schema)
         errors = list(validators[topic].iter_errors(decoded))
         assert errors == [], (topic, errors[:1])
+    assert set(validators) == FIXED_TOPICS | {"/twmr/sensors"}
 
 
 def test_schema_records_and_encodings(log_path):
@@ -250,33 +248,6 @@ def test_schema_records_and_encodings(log_path):
             assert json.loads(schema.data) == SCHEMAS[schema.name]
     assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
     assert summary.statistics.message_count > 0
-
-
-def test_validator_rejects_what_it_should():
-    schema = SCHEMAS["twmr.State"]
-    good = {
-        "timestamp": {"sec": 1, "nsec": 5},
-        "t": 1.000000005,
-        "x": 0.1,
-        "xdot": None,
-        "theta": 0.0,
-        "thetadot": -1,
-    }
-    validate_json(good, schema)
-    for bad, fragment in [
-        (dict(good, x="0.1"), "not of type"),
-        (dict(good, extra=1), "additional property"),
-        ({k: v for k, v in good.items() if k != "theta"}, "required"),
-        (dict(good, timestamp={"sec": -1, "nsec": 0}), "minimum"),
-        (dict(good, timestamp={"sec": 0, "nsec": 10**9}), "maximum"),
-        (dict(good, t=True), "not of type"),
-    ]:
-        with pytest.raises(JsonSchemaError, match=fragment):
-            validate_json(bad, schema)
-    with pytest.raises(JsonSchemaError, match="oneOf"):
-        validate_json({"level": 7}, SCHEMAS["foxglove.Log"])
-    with pytest.raises(JsonSchemaError, match="unsupported schema keyword"):
-        validate_json(1, {"pattern": "x"})
 
 
 # ----------------------------------------------------------------------------- Foxglove messages
@@ -469,7 +440,7 @@ def test_killed_process_leaves_no_file_under_the_final_name(tmp_path):
     assert proc.returncode == 7, proc.stderr
     names = [p.name for p in tmp_path.iterdir()]
     assert "run.mcap" not in names
-    assert all(n.startswith(".run.mcap.") and n.endswith(".tmp") for n in names)
+    assert names and all(n.startswith(".run.mcap.") and n.endswith(TEMP_SUFFIX) for n in names)
 
 
 def test_file_permissions_follow_umask(log_path):
@@ -479,6 +450,221 @@ def test_file_permissions_follow_umask(log_path):
 
 
 def test_write_is_deterministic(tmp_path, result):
-    a = write_mcap(tmp_path / "a.mcap", result, seed=1).read_bytes()
-    b = write_mcap(tmp_path / "b.mcap", result, seed=1).read_bytes()
+    a = write_mcap(tmp_path / "a.mcap", result).read_bytes()
+    b = write_mcap(tmp_path / "b.mcap", result).read_bytes()
     assert a == b
+
+
+# ----------------------------------------------------------------------------- the run's seed
+@pytest.mark.parametrize("scenario_seed", [0, 7, 2**31 - 1])
+def test_metadata_seed_is_the_scenarios(tmp_path, scenario_seed):
+    r = make_result(20, sensors=False, push=False, scenario_seed=scenario_seed)
+    path = write_mcap(tmp_path / "seeded.mcap", r)
+    assert read_metadata(path)["run"]["seed"] == str(scenario_seed)
+    attached = load_scenario_text(read_attachments(path)["scenario.yaml"][1].decode())
+    assert attached.seed == scenario_seed
+
+
+def test_simulated_hardware_run_logs_its_seed(tmp_path):
+    """A noisy run: the metadata seed is the one that drew its noise (the scenario's)."""
+    from twmr_drake.sim.runner import simulate
+
+    base = Scenario(name="seeded", duration=0.2, controller=Linear(), seed=11)
+    runs = {
+        s: simulate(
+            base if s == 11 else Scenario(**{**vars(base), "seed": s}),
+            hardware="hardware",
+            compute_metrics=False,
+        )
+        for s in (11, 12)
+    }
+    for s, run in runs.items():
+        path = write_mcap(tmp_path / f"hw{s}.mcap", run, profile="hardware")
+        run_meta = read_metadata(path)["run"]
+        assert run_meta["seed"] == str(s) == str(run.scenario.seed)
+        assert run_meta["profile"] == "hardware"
+    # the seed is the noise's: the two seeds measured different states
+    assert not np.array_equal(runs[11].measured, runs[12].measured)
+
+
+# ------------------------------------------------------------------ read_mcap's error contract
+GOOD_STATE = {
+    "timestamp": {"sec": 0, "nsec": 5},
+    "t": 5e-9,
+    "x": 0.1,
+    "xdot": None,
+    "theta": 0.0,
+    "thetadot": -1,
+}
+GOOD_LOG = {
+    "timestamp": {"sec": 0, "nsec": 0},
+    "level": 2,
+    "message": "m",
+    "name": "n",
+    "file": "",
+    "line": 0,
+}
+
+
+def tiny_mcap(
+    path,
+    messages=(GOOD_STATE,),
+    *,
+    schema_name="twmr.State",
+    schema_data=None,
+    schema_encoding="jsonschema",
+    message_encoding="json",
+):
+    """A small MCAP file of one channel written with mcap's own Writer, byte by byte as asked."""
+    data = schema_data if schema_data is not None else json.dumps(SCHEMAS[schema_name]).encode()
+    with open(path, "wb") as f:
+        writer = Writer(f)
+        writer.start()
+        sid = writer.register_schema(name=schema_name, encoding=schema_encoding, data=data)
+        cid = writer.register_channel(
+            topic="/twmr/state", message_encoding=message_encoding, schema_id=sid
+        )
+        for i, m in enumerate(messages):
+            payload = m if isinstance(m, bytes) else json.dumps(m).encode()
+            writer.add_message(channel_id=cid, log_time=i, publish_time=i, data=payload)
+        writer.finish()
+    return path
+
+
+def test_a_tiny_log_reads_back(tmp_path):
+    """The control for the table below: the undamaged tiny file reads, null as NaN."""
+    log = read_mcap(tiny_mcap(tmp_path / "ok.mcap", [GOOD_STATE, dict(GOOD_STATE, x=-2)]))
+    np.testing.assert_array_equal(log["/twmr/state"]["x"], [0.1, -2.0])
+    assert np.isnan(log["/twmr/state"]["xdot"]).all()
+    assert log["/twmr/state"]["timestamp.nsec"].dtype == np.int64
+
+
+def _without(d, key):
+    return {k: v for k, v in d.items() if k != key}
+
+
+MALFORMED = [
+    pytest.param(
+        dict(messages=[GOOD_STATE, _without(GOOD_STATE, "theta")]),
+        r"message 1 on /twmr/state: field 'theta' is missing",
+        id="missing field",
+    ),
+    pytest.param(
+        dict(messages=[dict(GOOD_STATE, timestamp={"sec": 0})]),
+        r"message 0 on /twmr/state: field 'timestamp.nsec' is missing",
+        id="missing nested field",
+    ),
+    pytest.param(
+        dict(messages=[dict(GOOD_STATE, x="0.1")]),
+        r"field 'x' is string \"0.1\", expected number",
+        id="string for a number",
+    ),
+    pytest.param(
+        dict(messages=[dict(GOOD_STATE, t=True)]),
+        r"field 't' is boolean true, expected number",
+        id="boolean for a number",
+    ),
+    pytest.param(
+        dict(messages=[dict(GOOD_STATE, timestamp={"sec": None, "nsec": 0})]),
+        r"field 'timestamp.sec' is null, expected integer",
+        id="null where not allowed",
+    ),
+    pytest.param(
+        dict(messages=[dict(GOOD_STATE, timestamp={"sec": 0, "nsec": 0.5})]),
+        r"field 'timestamp.nsec' is number 0.5, expected integer",
+        id="fraction for an integer",
+    ),
+    pytest.param(
+        dict(messages=[dict(GOOD_STATE, x={"v": 1})]),
+        r"field 'x' is object",
+        id="object for a number",
+    ),
+    pytest.param(
+        dict(messages=[dict(GOOD_LOG, level=7)], schema_name="foxglove.Log"),
+        r"field 'level' is 7, not one of \[0, 1, 2, 3, 4, 5\]",
+        id="enumeration out of range",
+    ),
+    pytest.param(
+        dict(messages=[b"{not json"]), r"message 0 on /twmr/state is not valid JSON", id="not JSON"
+    ),
+    pytest.param(
+        dict(messages=[json.dumps(dict(GOOD_STATE, x=math.nan)).encode()]),
+        r"message 0 on /twmr/state is not valid JSON \(NaN is not JSON\)",
+        id="a NaN literal",
+    ),
+    pytest.param(
+        dict(messages=[[1, 2]]),
+        r"message 0 on /twmr/state is array, not a JSON object",
+        id="not an object",
+    ),
+    pytest.param(
+        dict(schema_encoding="protobuf"),
+        r"unknown schema encoding 'protobuf' of schema 'twmr.State'",
+        id="unknown schema encoding",
+    ),
+    pytest.param(
+        dict(message_encoding="cdr"),
+        r"channel /twmr/state has message encoding 'cdr'; only 'json' is read",
+        id="unknown message encoding",
+    ),
+    pytest.param(
+        dict(schema_data=b"\x00{"), r"schema 'twmr.State' is not valid JSON", id="schema not JSON"
+    ),
+]
+
+
+@pytest.mark.parametrize("how, match", MALFORMED)
+def test_malformed_messages_raise_one_error(tmp_path, how, match):
+    path = tiny_mcap(tmp_path / "bad.mcap", **how)
+    with pytest.raises(LogReadError, match=match) as info:
+        read_mcap(path)
+    message = str(info.value)
+    assert "\n" not in message and message.startswith(f"cannot read MCAP log {path}: ")
+
+
+def _damage(data: bytes, kind: str) -> bytes | None:
+    n = len(data)
+    if kind.startswith("truncated at "):
+        return data[: int(eval(kind.removeprefix("truncated at "), {"n": n}))]
+    return {
+        "empty": b"",
+        "random bytes": np.random.default_rng(3).integers(0, 256, 4096, dtype=np.uint8).tobytes(),
+        "wrong magic": data[:1] + b"X" + data[2:],
+        "text file": b"x, theta\n0.0, 0.1\n",
+        # a flipped byte inside the compressed chunks, both magics intact: the CRC or zstd fails
+        "corrupt chunk": data[: n // 2] + bytes([data[n // 2] ^ 0xFF]) + data[n // 2 + 1 :],
+    }[kind]
+
+
+DAMAGED = [
+    ("missing", r"No such file or directory"),
+    ("directory", r"not a regular file"),
+    ("empty", r"the file is empty, not an MCAP file"),
+    ("random bytes", r"not an MCAP file \(it does not start with the MCAP magic\)"),
+    ("text file", r"not an MCAP file"),
+    ("wrong magic", r"not an MCAP file"),
+    ("truncated at 8", r"truncated \(8 bytes, no MCAP end magic"),
+    ("truncated at 100", r"truncated \(100 bytes"),
+    ("truncated at n // 3", r"truncated"),
+    ("truncated at n // 2", r"truncated"),
+    ("truncated at n - 1", r"truncated"),
+    ("truncated at n - 9", r"truncated"),
+    ("truncated at n - 200", r"truncated"),
+    ("corrupt chunk", r"damaged MCAP data \("),
+]
+
+
+@pytest.mark.parametrize("reader", [read_mcap, read_metadata, read_attachments])
+@pytest.mark.parametrize("kind, match", DAMAGED, ids=[d[0] for d in DAMAGED])
+def test_damaged_files_raise_one_error_naming_the_file(tmp_path, log_path, reader, kind, match):
+    path = tmp_path / "damaged.mcap"
+    if kind == "directory":
+        path.mkdir()
+    elif kind != "missing":
+        path.write_bytes(_damage(log_path.read_bytes(), kind))
+    if kind == "corrupt chunk" and reader is not read_mcap:
+        pytest.skip("metadata and attachments sit outside the chunks: they still read")
+    with pytest.raises(LogReadError, match=match) as info:
+        reader(path)
+    message = str(info.value)
+    assert "\n" not in message and message.startswith(f"cannot read MCAP log {path}: ")
