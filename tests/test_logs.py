@@ -663,7 +663,8 @@ def test_damaged_files_raise_one_error_naming_the_file(tmp_path, log_path, reade
     elif kind != "missing":
         path.write_bytes(_damage(log_path.read_bytes(), kind))
     if kind == "corrupt chunk" and reader is not read_mcap:
-        pytest.skip("metadata and attachments sit outside the chunks: they still read")
+        assert reader(path)  # metadata and attachments sit outside the chunks: they still read
+        return
     with pytest.raises(LogReadError, match=match) as info:
         reader(path)
     message = str(info.value)
