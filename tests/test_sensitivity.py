@@ -14,6 +14,7 @@ from twmr_drake.analysis.calibration import evaluate_candidate
 from twmr_drake.analysis.sensitivity import DEFAULT_BOX
 from twmr_drake.cli.app import main
 from twmr_drake.errors import CalibrationError
+from twmr_drake.files import TEMP_SUFFIX
 
 STICTION = "drive_resistance.stiction"  # [0, 0.15], linear
 CROSSOVER = "estimator.crossover_time_constant"  # [0.1, 2], log
@@ -204,7 +205,7 @@ def test_cli_end_to_end_writes_the_three_files(tmp_path, capsys):
     md = (out / "sensitivity.md").read_text()
     assert "| parameter | range | profile | fig9 |" in md and f"`{STICTION}`" in md
     assert (out / "sensitivity.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert not list(out.glob(".*.tmp"))  # atomic writes leave no temporary files
+    assert not list(out.glob(f".*{TEMP_SUFFIX}"))  # atomic writes leave no temporary files
 
 
 @pytest.mark.parametrize(
