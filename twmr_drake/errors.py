@@ -19,7 +19,6 @@ __all__ = [
     "SweepConfigError",
     "CalibrationError",
     "LogReadError",
-    "JsonSchemaError",
     "OutputError",
 ]
 
@@ -65,11 +64,8 @@ class CalibrationError(TwmrError, ValueError):
 
 
 class LogReadError(TwmrError, ValueError):
-    """An MCAP log that cannot be read back (not an MCAP file, truncated, inconsistent channels)."""
-
-
-class JsonSchemaError(LogReadError):
-    """A JSON instance that does not satisfy its schema; the message gives the JSON path."""
+    """An MCAP log that cannot be read back (not a file, not an MCAP file, truncated or damaged, an
+    unknown encoding, a malformed message, inconsistent channels); the message names the file."""
 
 
 class OutputError(TwmrError, OSError):

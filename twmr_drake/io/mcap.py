@@ -31,7 +31,7 @@ truncated file under the final name.
 
 ``twmr_drake/io/foxglove_layout.json`` (:data:`LAYOUT_PATH`) is a Foxglove layout for these logs: a
 3D panel on /scene and /tf, plots of x, θ, u and the reference, and the estimate against the truth
-(Foxglove or Lichtblick: Layouts → Import from file).
+(in Foxglove: Layouts → Import from file).
 
 Frames (Foxglove, z up): x rightward, the axle along y, pitch θ > 0 (top of the body moving towards
 +x) is a positive rotation about +y, and so is the wheel's rolling angle x/r.  On a slope φ the
