@@ -1,6 +1,7 @@
 """MCAP logs: exact round trip, schemas, Foxglove messages, atomic writing, metadata and its seed,
 attachment, and read_mcap's one error for damaged files and malformed messages."""
 
+import dataclasses
 import json
 import math
 import os
@@ -472,7 +473,7 @@ def test_simulated_hardware_run_logs_its_seed(tmp_path):
     base = Scenario(name="seeded", duration=0.2, controller=Linear(), seed=11)
     runs = {
         s: simulate(
-            base if s == 11 else Scenario(**{**vars(base), "seed": s}),
+            dataclasses.replace(base, seed=s),
             hardware="hardware",
             compute_metrics=False,
         )
@@ -622,46 +623,45 @@ def test_malformed_messages_raise_one_error(tmp_path, how, match):
     assert "\n" not in message and message.startswith(f"cannot read MCAP log {path}: ")
 
 
-def _damage(data: bytes, kind: str) -> bytes | None:
-    n = len(data)
-    if kind.startswith("truncated at "):
-        return data[: int(eval(kind.removeprefix("truncated at "), {"n": n}))]
-    return {
-        "empty": b"",
-        "random bytes": np.random.default_rng(3).integers(0, 256, 4096, dtype=np.uint8).tobytes(),
-        "wrong magic": data[:1] + b"X" + data[2:],
-        "text file": b"x, theta\n0.0, 0.1\n",
-        # a flipped byte inside the compressed chunks, both magics intact: the CRC or zstd fails
-        "corrupt chunk": data[: n // 2] + bytes([data[n // 2] ^ 0xFF]) + data[n // 2 + 1 :],
-    }[kind]
+def _flip_middle(data: bytes) -> bytes:
+    """A flipped byte inside the compressed chunks, both magics intact: the CRC or zstd fails."""
+    m = len(data) // 2
+    return data[:m] + bytes([data[m] ^ 0xFF]) + data[m + 1 :]
 
 
+# (id, the damaged file's bytes from a good log's, or None for no file / a directory, the message)
 DAMAGED = [
-    ("missing", r"No such file or directory"),
-    ("directory", r"not a regular file"),
-    ("empty", r"the file is empty, not an MCAP file"),
-    ("random bytes", r"not an MCAP file \(it does not start with the MCAP magic\)"),
-    ("text file", r"not an MCAP file"),
-    ("wrong magic", r"not an MCAP file"),
-    ("truncated at 8", r"truncated \(8 bytes, no MCAP end magic"),
-    ("truncated at 100", r"truncated \(100 bytes"),
-    ("truncated at n // 3", r"truncated"),
-    ("truncated at n // 2", r"truncated"),
-    ("truncated at n - 1", r"truncated"),
-    ("truncated at n - 9", r"truncated"),
-    ("truncated at n - 200", r"truncated"),
-    ("corrupt chunk", r"damaged MCAP data \("),
+    ("missing", None, r"No such file or directory"),
+    ("directory", None, r"not a regular file"),
+    ("empty", lambda d: b"", r"the file is empty, not an MCAP file"),
+    (
+        "random bytes",
+        lambda d: np.random.default_rng(3).integers(0, 256, 4096, dtype=np.uint8).tobytes(),
+        r"not an MCAP file \(it does not start with the MCAP magic\)",
+    ),
+    ("text file", lambda d: b"x, theta\n0.0, 0.1\n", r"not an MCAP file"),
+    ("wrong magic", lambda d: d[:1] + b"X" + d[2:], r"not an MCAP file"),
+    ("truncated at 8", lambda d: d[:8], r"truncated \(8 bytes, no MCAP end magic"),
+    ("truncated at 100", lambda d: d[:100], r"truncated \(100 bytes"),
+    ("truncated at a third", lambda d: d[: len(d) // 3], r"truncated"),
+    ("truncated at half", lambda d: d[: len(d) // 2], r"truncated"),
+    ("truncated by 1 byte", lambda d: d[:-1], r"truncated"),
+    ("truncated by 9 bytes", lambda d: d[:-9], r"truncated"),
+    ("truncated by 200 bytes", lambda d: d[:-200], r"truncated"),
+    ("corrupt chunk", _flip_middle, r"damaged MCAP data \("),
 ]
 
 
 @pytest.mark.parametrize("reader", [read_mcap, read_metadata, read_attachments])
-@pytest.mark.parametrize("kind, match", DAMAGED, ids=[d[0] for d in DAMAGED])
-def test_damaged_files_raise_one_error_naming_the_file(tmp_path, log_path, reader, kind, match):
+@pytest.mark.parametrize("kind, damage, match", DAMAGED, ids=[d[0] for d in DAMAGED])
+def test_damaged_files_raise_one_error_naming_the_file(
+    tmp_path, log_path, reader, kind, damage, match
+):
     path = tmp_path / "damaged.mcap"
     if kind == "directory":
         path.mkdir()
-    elif kind != "missing":
-        path.write_bytes(_damage(log_path.read_bytes(), kind))
+    elif damage is not None:
+        path.write_bytes(damage(log_path.read_bytes()))
     if kind == "corrupt chunk" and reader is not read_mcap:
         assert reader(path)  # metadata and attachments sit outside the chunks: they still read
         return
