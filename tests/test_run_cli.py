@@ -320,18 +320,6 @@ def test_duration_that_cuts_the_push_names_duration(tmp_path, capsys):
 
 
 # ----------------------------------------------------------------------------- io/outputs.py
-def test_atomic_path_keeps_the_old_file_on_failure(tmp_path):
-    target = tmp_path / "a.npz"
-    outputs.write_arrays(target, {"v": np.arange(3)})
-    with pytest.raises(RuntimeError, match="midway"):
-        with outputs.atomic_path(target) as tmp:
-            assert tmp.parent == tmp_path and tmp.suffix == ".npz" and tmp.name.startswith(".a.")
-            tmp.write_bytes(b"partial")
-            raise RuntimeError("midway")
-    np.testing.assert_array_equal(np.load(target)["v"], np.arange(3))
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.npz"]
-
-
 def test_run_summary_and_markdown_row():
     push = scenarios.Push(start=1.0, force=2.5, duration=0.1)
     result = types.SimpleNamespace(

@@ -51,6 +51,6 @@ def run(args) -> int:
         f"{result.t[-1]:g} s)"
     )
     if args.mcap:
-        log = write_mcap(out / f"{args.name}.mcap", result, profile=profile, seed=scenario.seed)
+        log = write_mcap(out / f"{args.name}.mcap", result, profile=profile)
         print(f"{log}  ({log.stat().st_size / 1e6:.2f} MB)")
     return 0

@@ -14,20 +14,15 @@
 
 ``twmr-drake run`` adds a report row: ``run.md`` (:func:`run_markdown`) and ``summary.json``
 (:func:`run_summary`).  Every file appears under its name only once it is complete: it is written
-to a temporary file in the same directory and renamed over the name (``os.replace``).
+to a temporary file in the same directory and renamed over the name (:mod:`twmr_drake.files`).
 """
 
-import contextlib
 import dataclasses
-import os
 import shutil
 import subprocess
-import uuid
-from collections.abc import Iterator
 from pathlib import Path
 
-import numpy as np
-
+from twmr_drake import files
 from twmr_drake.io.animation import write_animation_html
 from twmr_drake.io.mcap import write_mcap
 from twmr_drake.io.plotting import plot_equivalent_gains, plot_result
@@ -36,9 +31,6 @@ from twmr_drake.scenarios import dump_scenario
 
 __all__ = [
     "RUN_ARRAYS",
-    "atomic_path",
-    "write_text",
-    "write_arrays",
     "write_scenario_file",
     "write_diagram",
     "write_run_files",
@@ -52,64 +44,23 @@ __all__ = [
 RUN_ARRAYS = ("t", "state", "reference", "torque")
 
 
-def _temporary(path: Path) -> Path:
-    """A unique temporary name beside ``path``, with its suffix: ``.STEM.PID.HEX.tmp.SUFFIX``."""
-    return path.with_name(f".{path.stem}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp{path.suffix}")
-
-
-@contextlib.contextmanager
-def atomic_path(path) -> Iterator[Path]:
-    """A temporary path beside ``path`` (same directory, same suffix, so that writers choosing the
-    format by the suffix choose the same one), renamed over ``path`` when the block completes; on
-    an exception it is removed and ``path`` is left as it was."""
-    path = Path(path)
-    tmp = _temporary(path)
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-
-
-def write_text(path, text: str) -> Path:
-    """``text`` (UTF-8) at ``path``, atomically; returns ``path``."""
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
-    return path
-
-
-def write_arrays(path, arrays: dict) -> Path:
-    """The arrays ``{name: array}`` as an ``.npz`` file at ``path``, atomically; returns it."""
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        np.savez(tmp, **arrays)
-    return path
-
-
 def write_scenario_file(path, scenario) -> Path:
-    """The effective scenario as YAML (:func:`twmr_drake.scenarios.dump_scenario`) at ``path``."""
-    return write_text(path, dump_scenario(scenario))
+    """The effective scenario as YAML (:func:`twmr_drake.scenarios.dump_scenario`) at ``path``,
+    atomically (:func:`twmr_drake.files.write_text`)."""
+    return files.write_text(path, dump_scenario(scenario))
 
 
 def write_diagram(diagram, path) -> Path:
     """The diagram's Graphviz source (``GetGraphvizString``) at ``path``, and an SVG beside it
     when Graphviz's ``dot`` is installed (each atomically); returns ``path``."""
-    path = write_text(path, diagram.GetGraphvizString(max_depth=1))
+    path = files.write_text(path, diagram.GetGraphvizString(max_depth=1))
     dot = shutil.which("dot")
     if dot is not None:
-        svg = path.with_suffix(".svg")
-        tmp = _temporary(svg)
-        done = subprocess.run(
-            [dot, "-Tsvg", str(path), "-o", str(tmp)], check=False, capture_output=True, timeout=60
+        svg = subprocess.run(
+            [dot, "-Tsvg", str(path)], check=False, capture_output=True, timeout=60
         )
-        if done.returncode == 0 and tmp.exists():
-            os.replace(tmp, svg)
-        else:  # no SVG is no error: the source is written
-            with contextlib.suppress(FileNotFoundError):
-                os.unlink(tmp)
+        if svg.returncode == 0:  # no SVG is no error: the source is written
+            files.write_bytes(path.with_suffix(".svg"), svg.stdout)
     return path
 
 
@@ -147,22 +98,19 @@ def write_run_files(
         ``{kind: path}`` of the files written, kinds "dot", "png", "npz", "yaml", "mcap", "html".
     """
     out = Path(out)
-    files = {}
+    written = {}
     if diagram is not None:
-        files["dot"] = write_diagram(diagram, out / f"{name}.dot")
-    with atomic_path(out / f"{name}.png") as tmp:
-        plot_result(result, tmp)
-    files["png"] = out / f"{name}.png"
+        written["dot"] = write_diagram(diagram, out / f"{name}.dot")
+    plot_result(result, out / f"{name}.png")  # atomic: io/plotting saves with files.save_figure
+    written["png"] = out / f"{name}.png"
     arrays = result.arrays()
-    files["npz"] = write_arrays(out / f"{name}.npz", {k: arrays[k] for k in RUN_ARRAYS})
-    files["yaml"] = write_scenario_file(out / f"{name}.yaml", result.scenario)
-    if mcap:
-        files["mcap"] = write_mcap(
-            out / f"{name}.mcap", result, profile=profile, seed=result.scenario.seed
-        )
+    written["npz"] = files.save_npz(out / f"{name}.npz", **{k: arrays[k] for k in RUN_ARRAYS})
+    written["yaml"] = write_scenario_file(out / f"{name}.yaml", result.scenario)
+    if mcap:  # the log's metadata takes the seed from result.scenario
+        written["mcap"] = write_mcap(out / f"{name}.mcap", result, profile=profile)
     if html:
-        files["html"] = write_animation_html(result, out / f"{name}.html")
-    return files
+        written["html"] = write_animation_html(result, out / f"{name}.html")
+    return written
 
 
 def write_study_files(out, name: str, arrays: dict, scenario) -> dict:
@@ -170,16 +118,15 @@ def write_study_files(out, name: str, arrays: dict, scenario) -> dict:
     (:func:`twmr_drake.io.plotting.plot_equivalent_gains`), NAME.npz (``arrays``) and NAME.yaml;
     returns ``{kind: path}``."""
     out = Path(out)
-    with atomic_path(out / f"{name}.png") as tmp:
-        plot_equivalent_gains(arrays, tmp)
+    plot_equivalent_gains(arrays, out / f"{name}.png")
     return {
         "png": out / f"{name}.png",
-        "npz": write_arrays(out / f"{name}.npz", arrays),
+        "npz": files.save_npz(out / f"{name}.npz", **arrays),
         "yaml": write_scenario_file(out / f"{name}.yaml", scenario),
     }
 
 
-def run_summary(name: str, profile: str, result, files: dict, *, source: str = "") -> dict:
+def run_summary(name: str, profile: str, result, written: dict, *, source: str = "") -> dict:
     """The summary of one run (summary.json of ``twmr-drake run``): the outcome, the standard
     metrics (``result.metrics``, :func:`twmr_drake.sim.metrics.standard_metrics`), the push as
     run (a displacement push with its solved force), the files (names relative to their
@@ -197,7 +144,7 @@ def run_summary(name: str, profile: str, result, files: dict, *, source: str = "
             "fell_at": result.fell_at,
             "metrics": dict(result.metrics),
             "push": None if s.push is None else dataclasses.asdict(s.push),
-            "files": {kind: Path(p).name for kind, p in files.items()},
+            "files": {kind: Path(p).name for kind, p in written.items()},
             "wall_time_s": result.wall_time,
             "real_time_factor": result.real_time_factor,
         }
@@ -263,6 +210,6 @@ def write_run_report(out, summary: dict) -> dict:
     """run.md and summary.json of one run in ``out``, atomically; returns ``{kind: path}``."""
     out = Path(out)
     return {
-        "md": write_text(out / "run.md", run_markdown(summary)),
-        "json": write_text(out / "summary.json", json_text(summary, indent=2) + "\n"),
+        "md": files.write_text(out / "run.md", run_markdown(summary)),
+        "json": files.write_text(out / "summary.json", json_text(summary, indent=2) + "\n"),
     }

@@ -10,8 +10,6 @@ profile) and ``summary.json``.
 
 import dataclasses
 import os
-import shutil
-import subprocess
 import time
 from collections.abc import Callable
 from concurrent.futures import as_completed
@@ -21,6 +19,7 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
+from twmr_drake import files
 from twmr_drake.analysis.calibration import FIT_SET, VALIDATION_SET
 from twmr_drake.analysis.experiments import (
     EXPERIMENTS,
@@ -208,7 +207,7 @@ def _evaluated_entry(name: str, out: Path | None, profile: str) -> dict:
     started = time.perf_counter()
     metrics, status, fell_at = exp.evaluate(profile)
     if out is not None:
-        (out / f"{name}.json").write_text(json_text(metrics, indent=2))
+        files.write_text(out / f"{name}.json", json_text(metrics, indent=2))
     entry = _judged_entry(name, profile, metrics, status, fell_at, started)
     if entry["failed_checks"]:
         entry["reason"] = f"failed: {'; '.join(entry['failed_checks'])}."
@@ -231,22 +230,6 @@ def _judged_entry(name, profile, metrics, status, fell_at, started: float) -> di
         "failed_checks": failed,
         "wall_time_s": time.perf_counter() - started,
     }
-
-
-def write_diagram(diagram, path: Path) -> Path:
-    """The diagram's Graphviz source (``GetGraphvizString``) at ``path``, and an SVG beside it when
-    Graphviz's ``dot`` is installed."""
-    path = Path(path)
-    path.write_text(diagram.GetGraphvizString(max_depth=1))
-    dot = shutil.which("dot")
-    if dot is not None:
-        subprocess.run(
-            [dot, "-Tsvg", str(path), "-o", str(path.with_suffix(".svg"))],
-            check=False,
-            capture_output=True,
-            timeout=60,
-        )
-    return path
 
 
 _SIGN_WORDS = {-1: "backward", 1: "forward", 0: "none"}
@@ -376,7 +359,7 @@ def write_report(summary: dict, path: Path) -> None:
                 "</details>",
                 "",
             ]
-    path.write_text("\n".join(lines) + "\n")
+    files.write_text(path, "\n".join(lines) + "\n")
 
 
 def _push_section(exps: list) -> list:
@@ -762,7 +745,7 @@ def reproduce(
         "busiest_worker_cpu_s": max(cpu.values(), default=0.0),
         "processes": len(cpu),
     }
-    (out / "summary.json").write_text(json_text(summary, indent=2))
+    files.write_text(out / "summary.json", json_text(summary, indent=2))
     write_report(summary, out / "report.md")
     t = summary["timing"]
     progress(
