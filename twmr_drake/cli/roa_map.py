@@ -13,6 +13,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from twmr_drake.cli import args as cli
 from twmr_drake.control.registry import CONTROLLER_NAMES
@@ -93,7 +94,7 @@ def run(args) -> int:
         profiles=profiles,
         computation_delay=args.delay,
         certificates=certs,
-        progress=(lambda s: None) if args.json else print,
+        progress=None if args.json else tqdm.write,
         **cli.option_values(args, "grid", "duration", "torque_limit", "samples", "seed", "workers"),
     )
     if args.json:

@@ -1,12 +1,50 @@
-"""Figures in the paper's layout: x, ẋ, θ, θ̇ and u against time, with references and events."""
+"""Figures in the paper's layout: x, ẋ, θ, θ̇ and u against time, with references and events.
+
+Every title names the model profile (nominal / hardware); every axis carries its unit (the state's
+names and units are :data:`~twmr_drake.model.plant.STATE_NAMES` and
+:data:`~twmr_drake.model.plant.STATE_UNITS`); legends sit outside the axes (a figure legend in a
+constrained layout), so they cover no data.
+"""
 
 import textwrap
 
 import matplotlib.pyplot as plt  # the backend is the user's (the command line selects Agg)
+import numpy as np
+from matplotlib.lines import Line2D
 
-__all__ = ["plot_result", "plot_equivalent_gains", "plot_overlay", "finish_figure"]
+from twmr_drake.model.plant import STATE_NAMES, STATE_UNITS
+from twmr_drake.sim.metrics import target_position
 
-_LABELS = ("x [m]", "ẋ [m/s]", "θ [rad]", "θ̇ [rad/s]")
+__all__ = [
+    "TORQUE_LABEL",
+    "TIME_LABEL",
+    "state_label",
+    "result_profile",
+    "plot_result",
+    "plot_equivalent_gains",
+    "plot_overlay",
+    "finish_figure",
+]
+
+#: The axis labels of the command and of time.
+TORQUE_LABEL = "u [N·m]"
+TIME_LABEL = "t [s]"
+_TORQUE_UNIT = "N·m"
+
+
+def state_label(i: int, suffix: str = "") -> str:
+    """The axis label of state coordinate ``i``: its name (plus ``suffix``) and unit."""
+    return f"{STATE_NAMES[i]}{suffix} [{STATE_UNITS[i]}]"
+
+
+def result_profile(result) -> str:
+    """The profile a result was simulated under, as far as the result tells: "hardware" when the
+    hardware layer logged into it, else "nominal"."""
+    return "hardware" if result.extras.get("hardware") else "nominal"
+
+
+def _profile_text(profile) -> str:
+    return f"{profile} profile"
 
 
 def _mark_events(ax, result):
@@ -19,70 +57,150 @@ def _mark_events(ax, result):
         ax.axvline(result.fell_at, color="tab:red", ls="--", lw=1)
 
 
-def plot_result(result, path=None, *, title=None):
+def _event_handles(result) -> list:
+    handles = []
+    if result.scenario.push is not None:
+        handles.append(Line2D([], [], color="tab:orange", alpha=0.5, lw=6, label="push"))
+    if result.fell_at is not None:
+        handles.append(Line2D([], [], color="tab:red", ls="--", lw=1, label="fall"))
+    return handles
+
+
+def plot_result(result, path=None, *, title=None, profile=None):
     """Five stacked panels (x, ẋ, θ, θ̇, u) with the references, the push (shaded), a fall (red).
 
-    The paper's layout (Figs. 7–17).  With ``path``, the PNG is written and the figure closed.
+    The paper's layout (Figs. 7–17).  ``profile``: the model profile named in the title (default
+    :func:`result_profile`).  With ``path``, the PNG is written and the figure closed.
     """
-    fig, axes = plt.subplots(5, 1, sharex=True, figsize=(7.5, 9.0))
+    profile = profile or result_profile(result)
+    fig, axes = plt.subplots(5, 1, sharex=True, figsize=(7.5, 9.5), layout="constrained")
     t = result.t
     for i, ax in enumerate(axes[:4]):
-        ax.plot(t, result.state[:, i], lw=1.2, label="simulated")
+        ax.plot(t, result.state[:, i], lw=1.2, color="tab:blue")
         if i < 3:
-            ax.plot(t, result.reference[:, i], "k--", lw=0.9, label="reference")
-        ax.set_ylabel(_LABELS[i])
+            ax.plot(t, result.reference[:, i], "k--", lw=0.9)
+        ax.set_ylabel(state_label(i))
         _mark_events(ax, result)
         ax.grid(alpha=0.3)
-    axes[0].legend(loc="best", fontsize=8)
     axes[4].step(t, result.torque, where="post", lw=1.0, color="tab:green")
-    axes[4].set_ylabel("u [N·m]")
-    axes[4].set_xlabel("t [s]")
+    axes[4].set_ylabel(TORQUE_LABEL)
+    axes[4].set_xlabel(TIME_LABEL)
     axes[4].grid(alpha=0.3)
     _mark_events(axes[4], result)
+    handles = [
+        Line2D([], [], color="tab:blue", lw=1.2, label="simulated"),
+        Line2D([], [], color="k", ls="--", lw=0.9, label="reference"),
+        Line2D([], [], color="tab:green", lw=1.0, label="command u"),
+        *_event_handles(result),
+    ]
+    fig.legend(handles=handles, loc="outside lower center", ncols=4, fontsize=8)
     status = result.status if result.fell_at is None else f"fell at {result.fell_at:.2f} s"
-    return finish_figure(
-        fig, path, title or f"{result.scenario.name}: {result.scenario.description} ({status})", 9
-    )
+    s = result.scenario
+    text = title or f"{s.name} ({_profile_text(profile)}): {s.description} ({status})"
+    return finish_figure(fig, path, text, 9)
 
 
-def plot_equivalent_gains(arrays, path=None, *, title="Fig. 18: equivalent gains of the FLC"):
-    """The four equivalent-gain curves k_i(e_i) against the fixed gains k_i."""
-    units = ("e₁ [m]", "e₂ [m/s]", "e₃ [rad]", "e₄ [rad/s]")
-    fig, axes = plt.subplots(2, 2, figsize=(8, 6))
+def _gain_unit(j: int) -> str:
+    """The unit of the gain on state j: the torque's per the state's."""
+    unit = STATE_UNITS[j]
+    return f"{_TORQUE_UNIT}/({unit})" if "/" in unit else f"{_TORQUE_UNIT}/{unit}"
+
+
+def plot_equivalent_gains(arrays, path=None, *, title=None, profile=None):
+    """The four equivalent-gain curves k_j(e_j) against the fixed gains k_j (Fig. 18).
+
+    ``profile``: named in the title; None says that the curves are the rule base's alone (no
+    simulation, so the same under every profile).
+    """
+    fig, axes = plt.subplots(2, 2, figsize=(8, 6.5), layout="constrained")
     for j, ax in enumerate(axes.ravel()):
-        ax.plot(arrays["errors"][j], arrays["gains"][j], label=f"FLC k{j + 1}(e{j + 1})")
-        ax.axhline(arrays["fixed_gains"][j], color="k", ls="--", lw=0.9, label=f"fixed k{j + 1}")
-        ax.set_xlabel(units[j])
+        ax.plot(arrays["errors"][j], arrays["gains"][j], color="tab:blue")
+        ax.axhline(arrays["fixed_gains"][j], color="k", ls="--", lw=0.9)
+        ax.set_xlabel(f"e{j + 1} = {STATE_NAMES[j]} error [{STATE_UNITS[j]}]")
+        ax.set_ylabel(f"k{j + 1}(e{j + 1}) [{_gain_unit(j)}]")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    return finish_figure(fig, path, title)
+    handles = [
+        Line2D([], [], color="tab:blue", label="FLC equivalent gain k_j(e_j)"),
+        Line2D([], [], color="k", ls="--", lw=0.9, label="fixed gain k_j"),
+    ]
+    fig.legend(handles=handles, loc="outside lower center", ncols=2, fontsize=8)
+    where = _profile_text(profile) if profile else "rule base alone, the same in every profile"
+    return finish_figure(fig, path, title or f"Fig. 18: equivalent gains of the FLC ({where})")
 
 
-def plot_overlay(results: dict, path=None, *, title=""):
-    """x and θ of several runs (name → result) on shared axes, for controller comparisons."""
-    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(7.5, 7.0))
+def _reference_lines(ax, results: dict, column: int, colors: dict, label: str) -> list:
+    """The reference column ``column`` of the runs on ``ax``: one black dashed line when the runs
+    share it, else one dashed line per run in its colour; returns the legend handles."""
+    refs = [np.asarray(r.reference[:, column]) for r in results.values()]
+    first = next(iter(results.values()))
+    shared = all(len(v) == len(refs[0]) and np.allclose(v, refs[0]) for v in refs)
+    if shared:
+        ax.plot(first.t, refs[0], "k--", lw=1.0)
+        return [Line2D([], [], color="k", ls="--", lw=1.0, label=label)]
+    for (name, r), v in zip(results.items(), refs):
+        ax.plot(r.t, v, ls="--", lw=0.8, color=colors[name])
+    return [Line2D([], [], color="grey", ls="--", lw=0.8, label=f"{label} (each run's own)")]
+
+
+def plot_overlay(results: dict, path=None, *, title="", profile=None):
+    """x, θ and u of several runs (name → result) on shared axes, for controller comparisons.
+
+    Each run's reference x_r and θ_r is drawn dashed (one black line when the runs share it), the
+    target x_d dotted.  ``profile``: named in the title (default :func:`result_profile` of the
+    first run); ``title``: the rest of it.
+    """
+    first = next(iter(results.values()))
+    profile = profile or result_profile(first)
+    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8.0, 7.5), layout="constrained")
+    colors = {name: f"C{k % 10}" for k, name in enumerate(results)}
     for name, r in results.items():
-        axes[0].plot(r.t, r.state[:, 0], lw=1.1, label=name)
-        axes[1].plot(r.t, r.state[:, 2], lw=1.1)
-        axes[2].step(r.t, r.torque, where="post", lw=0.9)
-    for ax, lab in zip(axes, ("x [m]", "θ [rad]", "u [N·m]")):
-        ax.set_ylabel(lab)
+        axes[0].plot(r.t, r.state[:, 0], lw=1.1, color=colors[name])
+        axes[1].plot(r.t, r.state[:, 2], lw=1.1, color=colors[name])
+        axes[2].step(r.t, r.torque, where="post", lw=0.9, color=colors[name])
+    x_d = target_position(first.scenario)
+    axes[0].axhline(x_d, color="grey", ls=":", lw=1.0)
+    handles = [Line2D([], [], color=colors[n], lw=1.1, label=n) for n in results]
+    handles += _reference_lines(axes[0], results, 0, colors, f"reference {STATE_NAMES[0]}_r")
+    target = f"target {STATE_NAMES[0]}_d = {x_d:g} {STATE_UNITS[0]}"
+    handles.append(Line2D([], [], color="grey", ls=":", lw=1.0, label=target))
+    handles += _reference_lines(axes[1], results, 2, colors, f"reference {STATE_NAMES[2]}_r")
+    for ax, label in zip(axes, (state_label(0), state_label(2), TORQUE_LABEL)):
+        ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8, ncol=3)
-    axes[2].set_xlabel("t [s]")
-    return finish_figure(fig, path, title)
+    axes[2].set_xlabel(TIME_LABEL)
+    fig.legend(handles=handles, loc="outside lower center", ncols=4, fontsize=8)
+    text = f"{title} ({_profile_text(profile)})" if title else _profile_text(profile)
+    return finish_figure(fig, path, text)
+
+
+def _freeze_y_ticks(fig) -> None:
+    """Fix each axes' y ticks where a first layout put them.
+
+    The constrained layout sizes the margin for the tick labels it sees, and the automatic ticks
+    depend on the axes' height, which the layout changes: a longer label ("−0.050" for "−0.05")
+    after the last pass would stick out of the figure.
+    """
+    fig.draw_without_rendering()
+    for ax in fig.axes:
+        if ax.get_visible() and not hasattr(ax, "_colorbar"):
+            lo, hi = sorted(ax.get_ylim())
+            ax.set_yticks([v for v in ax.get_yticks() if lo <= v <= hi])
 
 
 def finish_figure(fig, path=None, title: str = "", fontsize: int = 10):
     """Title, layout and, with ``path``, the PNG (110 dpi) written and the figure closed.
 
     A long title (a scenario's description) is wrapped to the figure's width instead of being cut.
-    Returns ``fig``.
+    A figure made with ``layout="constrained"`` keeps its layout (it makes room for a legend
+    outside the axes); any other is laid out tight.  Returns ``fig``.
     """
     if title:
         width = max(40, int(fig.get_figwidth() * 110 / fontsize))  # characters that fit
         fig.suptitle("\n".join(textwrap.wrap(title, width)), fontsize=fontsize)
-    fig.tight_layout()
+    if fig.get_layout_engine() is None:
+        fig.tight_layout()
+    else:
+        _freeze_y_ticks(fig)
     if path is not None:
         fig.savefig(path, dpi=110)
         plt.close(fig)

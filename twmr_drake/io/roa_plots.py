@@ -25,6 +25,8 @@ from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
+from tqdm.auto import tqdm
+
 from twmr_drake.analysis.batch import FELL, NOT_SETTLED, OUTCOMES, SETTLED, BatchPool
 from twmr_drake.analysis.roa.sampled import (
     SLICES,
@@ -137,6 +139,25 @@ def _edges(v: np.ndarray) -> np.ndarray:
     return np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]])
 
 
+def _draw_certificate(ax, roa_map: RoaMap, certificate) -> list:
+    """The certified ellipse's cut by the map's plane on ``ax``; returns its legend handles."""
+    parts = _certificate_parts(certificate)
+    if parts is None:
+        return []
+    S, rho, eq, label = parts
+    if S.shape[0] == 4:
+        cut = ellipse_slice(S, rho, eq, roa_map.axes, roa_map.base_state)
+    elif S.shape[0] == 2 and tuple(roa_map.axes) == (2, 3):
+        cut = ellipse_slice(S, rho, eq, (0, 1), eq)
+    else:
+        cut = None
+    if cut is None:
+        return [Line2D([], [], color="k", lw=1.8, ls=":", label=label + ": misses this plane")]
+    pts = ellipse_points(*cut)
+    ax.plot(pts[:, 0], pts[:, 1], "k-", lw=1.8)
+    return [Line2D([], [], color="k", lw=1.8, label=label)]
+
+
 def plot_map(
     roa_map: RoaMap, ax=None, *, certificate=None, title: str | None = None, legend: bool = True
 ):
@@ -145,10 +166,11 @@ def plot_map(
 
     ``certificate`` (a Certificate, its JSON dict or (S, rho)): a certified ellipsoid in the full
     state [x, ẋ, θ, θ̇], whose cut by the map's plane (through ``roa_map.base_state``) is drawn in
-    black; a 2-state certificate ([θ, θ̇]) is drawn on the θ–θ̇ slice only.
+    black; a 2-state certificate ([θ, θ̇]) is drawn on the θ–θ̇ slice only.  The legend sits to the
+    right of the axes, off the map.
     """
     if ax is None:
-        _, ax = plt.subplots(figsize=(6, 5))
+        _, ax = plt.subplots(figsize=(7.8, 5), layout="constrained")
     cmap = ListedColormap(OUTCOME_COLORS)
     norm = BoundaryNorm([-0.5, 0.5, 1.5, 2.5], cmap.N)
     ax.pcolormesh(
@@ -162,39 +184,26 @@ def plot_map(
     xl, yl = roa_map.axis_labels
     ax.set_xlabel(xl)
     ax.set_ylabel(yl)
-    extra = []
-    parts = _certificate_parts(certificate)
-    if parts is not None:
-        S, rho, eq, label = parts
-        if S.shape[0] == 4:
-            cut = ellipse_slice(S, rho, eq, roa_map.axes, roa_map.base_state)
-        elif S.shape[0] == 2 and tuple(roa_map.axes) == (2, 3):
-            cut = ellipse_slice(S, rho, eq, (0, 1), eq)
-        else:
-            cut = None
-        if cut is not None:
-            pts = ellipse_points(*cut)
-            ax.plot(pts[:, 0], pts[:, 1], "k-", lw=1.8)
-            extra.append(Line2D([], [], color="k", lw=1.8, label=label))
-        else:
-            extra.append(
-                Line2D([], [], color="k", lw=1.8, ls=":", label=label + ": misses this plane")
-            )
+    extra = _draw_certificate(ax, roa_map, certificate)
     ax.set_title(
         title
-        or f"{roa_map.controller} ({roa_map.profile}), {roa_map.duration:g} s, "
+        or f"{roa_map.controller} ({roa_map.profile} profile), {roa_map.duration:g} s, "
         f"{roa_map.method}: {100 * roa_map.fractions()['settled']:.1f}% settled",
         fontsize=9,
     )
     if legend:
-        ax.legend(handles=_legend_handles(extra), loc="upper right", fontsize=7, framealpha=0.85)
+        ax.legend(handles=_legend_handles(extra), **_OUTSIDE_RIGHT)
     return ax
+
+
+#: An axes legend to the right of its axes, off the data.
+_OUTSIDE_RIGHT = dict(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=7)
 
 
 def plot_samples(sample_map: SampleMap, axes=(2, 3), ax=None, *, title: str | None = None):
     """Random samples projected on two state coordinates, coloured by outcome; returns ax."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(6, 5))
+        _, ax = plt.subplots(figsize=(7.8, 5), layout="constrained")
     i, j = axes
     for code in (NOT_SETTLED, SETTLED, FELL):
         sel = sample_map.outcome == code
@@ -209,11 +218,11 @@ def plot_samples(sample_map: SampleMap, axes=(2, 3), ax=None, *, title: str | No
     ax.set_ylabel(f"{STATE_NAMES[j]}0 [{STATE_UNITS[j]}]")
     ax.set_title(
         title
-        or f"{sample_map.controller} ({sample_map.profile}): {len(sample_map.outcome)} random "
-        "initial states (projection)",
+        or f"{sample_map.controller} ({sample_map.profile} profile): {len(sample_map.outcome)} "
+        "random initial states (projection)",
         fontsize=9,
     )
-    ax.legend(fontsize=7, loc="upper right")
+    ax.legend(**_OUTSIDE_RIGHT)
     return ax
 
 
@@ -223,9 +232,12 @@ def plot_comparison(
     """One panel per map (e.g. one per controller and profile, same slice), and an overlay of the
     settled-region boundaries when the maps share a grid; ``certificates`` ({controller:
     certificate}) are overlaid on their controller's panel.  Returns the figure, also written to
-    ``path`` (PNG) when given.
+    ``path`` (PNG) when given.  The title names the maps' profiles after ``title``.
     """
     maps = list(maps)
+    profiles = list(dict.fromkeys(m.profile for m in maps))
+    named = f"{', '.join(profiles)} profile{'s' if len(profiles) > 1 else ''}"
+    title = f"{title} ({named})" if title else f"sampled region of attraction ({named})"
     same_grid = len(maps) > 1 and all(
         m.axes == maps[0].axes
         and np.array_equal(m.xs, maps[0].xs)
@@ -235,18 +247,20 @@ def plot_comparison(
     panels = len(maps) + (1 if same_grid else 0)
     cols = min(3, panels)
     rows = math.ceil(panels / cols)
-    fig, axs = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.9 * rows), squeeze=False)
+    fig, axs = plt.subplots(
+        rows, cols, figsize=(4.6 * cols, 3.9 * rows + 0.8), squeeze=False, layout="constrained"
+    )
     flat = axs.ravel()
+    legend = _legend_handles()
     for k, m in enumerate(maps):
-        cert = (certificates or {}).get(m.controller)
         plot_map(
             m,
             flat[k],
-            certificate=cert,
-            legend=(k == 0),
+            legend=False,
             title=f"{m.controller} / {m.profile}: {100 * m.fractions()['settled']:.0f}% settled, "
             f"{100 * m.fractions()['fell']:.0f}% fell",
         )
+        legend += _draw_certificate(flat[k], m, (certificates or {}).get(m.controller))
     if same_grid:
         ax = flat[len(maps)]
         colors = [
@@ -274,15 +288,18 @@ def plot_comparison(
             handles.append(Line2D([], [], color=col, label=f"{m.controller}/{m.profile}"))
         handles.append(Line2D([], [], color="k", lw=1.6, label="settled boundary"))
         handles.append(Line2D([], [], color="k", lw=1.0, ls="--", label="fell boundary"))
+        legend += handles
         ax.set_xlim(maps[0].xs[0], maps[0].xs[-1])
         ax.set_ylim(maps[0].ys[0], maps[0].ys[-1])
         xl, yl = maps[0].axis_labels
         ax.set_xlabel(xl)
         ax.set_ylabel(yl)
         ax.set_title("boundaries compared", fontsize=9)
-        ax.legend(handles=handles, fontsize=7, loc="upper right")
     for ax in flat[panels:]:
         ax.set_visible(False)
+    seen = set()  # one entry per label (a certificate on several panels)
+    legend = [h for h in legend if not (h.get_label() in seen or seen.add(h.get_label()))]
+    fig.legend(handles=legend, loc="outside lower center", ncols=min(4, len(legend)), fontsize=7)
 
     return finish_figure(fig, path, title)
 
@@ -302,7 +319,8 @@ def write_roa_maps(
     seed: int = 0,
     certificates: Mapping | None = None,
     workers: int = 1,
-    progress: Callable[[str], None] = print,
+    progress: Callable[[str], None] | None = tqdm.write,
+    bar: bool = True,
     **run,
 ) -> dict:
     """Simulate the slices of :data:`~twmr_drake.analysis.roa.sampled.SLICES` for each controller
@@ -327,13 +345,33 @@ def write_roa_maps(
         Overlaid on that controller's maps.
     workers : int
         Processes for the batch evaluator (1: in this process).
+    progress : callable(str), optional
+        Called with one line per map (None: silent; the default writes beside the bar).
+    bar : bool
+        A ``tqdm.auto`` bar over the initial states (a widget in a notebook; in a terminal only
+        when stderr is one); a hardware map advances it per Drake run.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     names = list(controllers)
     profiles = list(profiles)
     certs = dict(certificates or {})
-    say = progress
+    say = progress or (lambda line: None)
+    points = {p: grid if grid is not None else (41 if p == "nominal" else 9) for p in profiles}
+    total = len(SLICES) * len(names) * sum(n * n for n in points.values()) + len(names) * samples
+    states = tqdm(
+        total=total,
+        desc="roa-map",
+        unit="state",
+        disable=None if bar else True,  # None: off when stderr is not a terminal
+    )
+
+    def advance(done: int, _total: int) -> None:  # one Drake run done (hardware profiles)
+        states.update()
+
+    def caught_up(mark: int, count: int) -> None:  # the states a batch evaluated at once
+        states.update(max(0, mark + count - states.n))
+
     pool = BatchPool(workers) if workers > 1 else None
     run = {"duration": 10.0, "torque_limit": None, "computation_delay": False, **run}
     options = dict(run, pool=pool)
@@ -350,12 +388,21 @@ def write_roa_maps(
         for slice_name in SLICES:
             panel = []
             for prof in profiles:
-                n = grid if grid is not None else (41 if prof == "nominal" else 9)
+                n = points[prof]
+                mark = states.n
+                states.set_postfix_str(f"{slice_name}, {prof}")
                 maps = (
-                    controller_maps(names, slice_name, n=n, profile=prof, **options)
+                    controller_maps(
+                        names, slice_name, n=n, profile=prof, progress=advance, **options
+                    )
                     if len(names) > 1
-                    else {names[0]: grid_map(names[0], slice_name, n=n, profile=prof, **options)}
+                    else {
+                        names[0]: grid_map(
+                            names[0], slice_name, n=n, profile=prof, progress=advance, **options
+                        )
+                    }
                 )
+                caught_up(mark, len(maps) * n * n)
                 for c, m in maps.items():
                     key = f"{c}/{prof}/{slice_name}"
                     all_maps[key] = m
@@ -382,7 +429,9 @@ def write_roa_maps(
                 say(f"comparison -> {png}")
         if samples:
             for c in names:
-                sm = random_map(c, samples, seed=seed, **options)
+                mark = states.n
+                sm = random_map(c, samples, seed=seed, progress=advance, **options)
+                caught_up(mark, samples)
                 png = out / f"roa_samples_{c}_nominal.png"
                 _save(plot_samples(sm), png)
                 summary["files"].append(str(png))
@@ -392,6 +441,7 @@ def write_roa_maps(
                 }
                 say(f"{c}/nominal/samples: {sm.fractions()} -> {png}")
     finally:
+        states.close()
         if pool is not None:
             pool.close()
     path = out / "roa_map.json"
