@@ -1,7 +1,6 @@
 """Robustness sweeps: config schema and errors, Wilson intervals, determinism, local vs Dask, the
 CLI."""
 
-import io
 import json
 import math
 
@@ -10,7 +9,6 @@ import pytest
 
 from twmr_drake.analysis.sweeps import (
     DEFAULT_CONFIG_PATH,
-    Progress,
     draw_block,
     dump_config,
     load_config,
@@ -144,17 +142,13 @@ def test_dask_backend_equals_local_processes(small_in_process):
     assert local["outcomes"] == small_in_process["outcomes"]  # processes or not, the same numbers
 
 
-def test_progress_line_only_on_a_terminal():
-    quiet = io.StringIO()
-    with Progress(3, "x", stream=quiet) as p:  # StringIO is no TTY: silent
-        p.update()
-    assert quiet.getvalue() == ""
-    loud = io.StringIO()
-    with Progress(2, "sweep", stream=loud, enabled=True) as p:
-        p.update()
-        p.update()
-    text = loud.getvalue()
-    assert text.startswith("\rsweep [") and "2/2" in text and text.endswith("\n")
+@pytest.mark.parametrize("progress, shown", [(None, False), (True, True), (False, False)])
+def test_progress_bar_only_on_a_terminal(capsys, progress, shown):
+    c = load_config_text(SMALL)
+    c.samples, c.controllers = 4, ["lqr"]
+    run_sweep(c, workers=1, progress=progress)  # capsys's stderr is no terminal: None is quiet
+    err = capsys.readouterr().err
+    assert ("sweep (local)" in err) == shown and (err == "") == (not shown)
 
 
 def test_sweep_command_writes_results(tmp_path, capsys):

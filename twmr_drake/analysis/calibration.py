@@ -85,6 +85,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from twmr_drake.analysis.experiments import (
     EXPERIMENTS,
@@ -664,6 +665,17 @@ def _scan_size(p: Parameter) -> int:
     return len(p.choices) - 1 if p.is_categorical else SCAN_POINTS
 
 
+def _bar(total: int, stage: str, progress) -> tqdm:
+    """The ``tqdm.auto`` bar of a stage: shown with ``progress`` (a widget in a notebook; in a
+    terminal only when stderr is one), whose lines are written beside it (``tqdm.write``)."""
+    return tqdm(
+        total=total,
+        desc=f"calibrate: {stage}",
+        unit="run",
+        disable=None if progress is not None else True,  # None: off when stderr is no terminal
+    )
+
+
 def _line(c: dict, best: dict, total: int) -> str:
     verdicts = " ".join(f"{n}:{'Y' if e['agrees'] else '-'}" for n, e in c["experiments"].items())
     return (
@@ -688,7 +700,7 @@ def search(
     scan: bool = True,
     include_base: bool = True,
     noise_seed: int | None = None,
-    progress: Callable[[str], None] | None = print,
+    progress: Callable[[str], None] | None = tqdm.write,
 ) -> dict:
     """Search the box (module docstring); returns a JSON-ready dict (see :func:`write_outputs`).
 
@@ -747,6 +759,7 @@ def search(
             candidates.append(c)
             if best is None or c["score"] > best["score"]:
                 best, improved = c, True
+            bar.update()
             if progress is not None:
                 progress(_line(c, best, budget))
         return improved
@@ -800,7 +813,7 @@ def search(
         line_scan(executor, budget - n_polish)
         polish(executor, budget)
 
-    with process_pool(workers) as executor:
+    with process_pool(workers) as executor, _bar(budget, "search", progress) as bar:
         stages(executor)
 
     chosen = max(candidates, key=lambda c: (c["score"], -c["index"]))
@@ -835,7 +848,7 @@ def select_robust(
     *,
     top: int = 4,
     workers: int = 2,
-    progress: Callable[[str], None] | None = print,
+    progress: Callable[[str], None] | None = tqdm.write,
 ) -> dict:
     """Re-run the ``top`` best-scoring distinct candidates with other sensor-noise seeds (on the
     fit set only) and choose the one with the best mean fit score over the search's runs and these
@@ -860,7 +873,11 @@ def select_robust(
     tasks = [
         (c["index"], result["base_profile"], c["values"], spec, s) for c in picked for s in seeds
     ]
-    runs = list(process_map(evaluate_candidate, tasks, workers))
+    with _bar(len(tasks), "robustness", progress) as bar:
+        runs = []
+        for r in process_map(evaluate_candidate, tasks, workers):
+            runs.append(r)
+            bar.update()
     table = []
     for i, c in enumerate(picked):
         mine = runs[i * len(seeds) : (i + 1) * len(seeds)]
@@ -922,7 +939,7 @@ def evaluate_chosen(
     tighter: float | None = TIGHTER,
     durations: Mapping[str, float] | None = None,
     workers: int = 2,
-    progress: Callable[[str], None] | None = print,
+    progress: Callable[[str], None] | None = tqdm.write,
 ) -> dict:
     """The chosen profile's verdicts over sensor-noise ``seeds`` (the default seed first) for the
     fit set, the held-out ``validation`` set and the not-fitted ``extras``, and the default seed
@@ -974,8 +991,10 @@ def evaluate_chosen(
             )
     started = time.perf_counter()
     runs = {}
+    bar = _bar(len(tasks), "verdicts", progress)
     for key, r in zip(keys, process_map(run_experiments, tasks, workers)):
         runs[key] = r["experiments"][key[0]]
+        bar.update()
         if progress is not None:
             e = runs[key]
             progress(
@@ -983,6 +1002,7 @@ def evaluate_chosen(
                 f"{'agrees' if e['agrees'] else 'disagrees'} (margin {e['margin']:+.2f}; "
                 f"{r['wall_time_s']:.1f} s)"
             )
+    bar.close()
     table = {}
     for n, role in roles.items():
         per = []
@@ -1034,7 +1054,7 @@ def post_hoc(
     *,
     durations: Mapping[str, float] | None = None,
     workers: int = 2,
-    progress: Callable[[str], None] | None = print,
+    progress: Callable[[str], None] | None = tqdm.write,
 ) -> dict:
     """After the choice: experiments ``names`` (not fitted) run for every searched candidate on the
     search's seed — whether *any* value of the box reproduces a held-out observation, which the
@@ -1053,13 +1073,16 @@ def post_hoc(
     ]
     started = time.perf_counter()
     runs = []
+    bar = _bar(len(tasks), "post hoc", progress)
     for r in process_map(run_experiments, tasks, workers):
         runs.append({"index": r["index"], "experiments": r["experiments"]})
+        bar.update()
         if progress is not None:
             verdicts = " ".join(
                 f"{n}:{'Y' if e['agrees'] else '-'}" for n, e in r["experiments"].items()
             )
             progress(f"post hoc #{r['index'] + 1}: {verdicts} ({r['wall_time_s']:.1f} s)")
+    bar.close()
     by_index = {c["index"]: c for c in result["candidates"]}
     chosen_fit = {n for n in fit if by_index[result["chosen"]["index"]]["experiments"][n]["agrees"]}
     summary = {}
@@ -1090,7 +1113,7 @@ def post_hoc(
 
 
 def sensitivity(
-    result: dict, *, workers: int = 2, progress: Callable[[str], None] | None = print
+    result: dict, *, workers: int = 2, progress: Callable[[str], None] | None = tqdm.write
 ) -> list:
     """One-at-a-time study around the chosen values: each parameter over the grid 0, ¼, ½, ¾, 1 of
     its range (log scale where logarithmic), the others held; stored as ``result["sensitivity"]``
@@ -1108,8 +1131,11 @@ def sensitivity(
             if v != chosen[p.name]:
                 values = {**chosen, p.name: v}
                 tasks.append((-1 - len(tasks), result["base_profile"], values, spec, noise_seed))
-    runs = list(process_map(evaluate_candidate, tasks, workers))
-    for r in runs:
+    runs = []
+    bar = _bar(len(tasks), "sensitivity", progress)
+    for r in process_map(evaluate_candidate, tasks, workers):
+        runs.append(r)
+        bar.update()
         r["stage"] = "sensitivity"
         if progress is not None:
             moved = next(k for k in chosen if r["values"][k] != chosen[k])
@@ -1117,6 +1143,7 @@ def sensitivity(
                 f"sensitivity {moved} = {_fmt(r['values'][moved])}: agrees "
                 f"{r['agreeing']}/{len(r['experiments'])}"
             )
+    bar.close()
     result["sensitivity"] = runs
     result["wall_time_s"] = result["wall_time_s"] + time.perf_counter() - started
     return runs

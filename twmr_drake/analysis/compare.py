@@ -4,9 +4,10 @@ Controllers: :data:`twmr_drake.control.registry.CONTROLLER_NAMES` (named and des
 same everywhere: CLI, JSON, ``twmr-drake roa``).  Tasks: :data:`TASKS` (regulation from a tilt,
 after a push and on the slope of Fig. 13; the setpoint with reference (3)–(4) and (15)).  "Settled"
 means the wheel and the tilt inside the bands of :mod:`twmr_drake.sim.metrics` (``SETTLE_BAND_X``,
-``SETTLE_BAND_THETA``) around their targets, for the rest of the run.  :func:`explain_outcome` says
-in one sentence why a run ended as it did, from its logged arrays (the drive's limits, the FLC's
-membership ranges, the bands).  The runs, table and figures: :func:`twmr_drake.io.comparison.compare`.
+``SETTLE_BAND_THETA``) around their targets, for the rest of the run.  :func:`explain_outcome`
+says in one sentence why a run ended as it did, from its logged arrays (the drive's limits, the
+FLC's membership ranges, the bands).  The runs, table and figures:
+:func:`twmr_drake.io.comparison.compare`.
 """
 
 import dataclasses
@@ -65,9 +66,9 @@ _TASKS = {
         push=dict(start=5.0, force=10.0, duration=0.1),
     ),
     # The tilt task's 0.1 rad, from the slope's equilibrium lean θ_e = 0.091 rad: started at θ_e
-    # (the task until now) every controller holds the equilibrium from t = 0 and all rows are the
-    # same; 0.1 rad off it, the rows differ as in the tilt task, and the two tasks' rows side by side
-    # show what the slope (θ_r = θ_e, the feed-forward τ_s of (12)) changes.
+    # every controller holds the equilibrium from t = 0 and all rows are the same; 0.1 rad off
+    # it, the rows differ as in the tilt task, and the two tasks' rows side by side show what the
+    # slope (θ_r = θ_e, the feed-forward τ_s of (12)) changes.
     "slope": _Task(
         f"regulation on the {FIG13_SLOPE_DEG} deg slope from 0.1 rad beyond its equilibrium lean",
         20.0,
@@ -176,7 +177,7 @@ def outcome_evidence(result, hardware="nominal") -> dict:
     n = int(over[0]) if over.size and over[0] > 0 else len(t)
     period = float(s.controller_period)
     out = {
-        "balancing_until": float(t[n - 1]) if n < len(t) else None,
+        "balancing_until": float(t[n]) if n < len(t) else None,  # the first sample past it
         "balancing_samples": n,
         "torque": None,
         "speed": None,
@@ -252,9 +253,9 @@ def _fall_causes(ev: dict, result) -> list[str]:
         )
         causes.append(
             f"{rg['state']} (e{j}) left the FLC's range m{j} = {rg['range']:.3g} {rg['unit']} at "
-            f"{rg['first']:.2f} s and stayed beyond it in {100 * rg['share']:.0f} % of the samples "
-            f"{window} (up to {rg['max_abs']:.3g} {rg['unit']}{also}), where the rule base's output "
-            "is flat and its gain on that error falls off"
+            f"{rg['first']:.2f} s and stayed beyond it in {100 * rg['share']:.0f} % of the "
+            f"samples {window} (up to {rg['max_abs']:.3g} {rg['unit']}{also}), where the rule "
+            "base's output is flat and its gain on that error falls off"
         )
     if causes:
         return causes
@@ -315,7 +316,9 @@ def explain_outcome(result, hardware="nominal") -> dict:
         )
         tq = ev["torque"]
         if tq is not None and tq["seconds"] > 0:
-            sentence += f" and the torque at its ±{tq['limit']:.3g} N·m limit for {tq['seconds']:.2f} s"
+            sentence += (
+                f" and the torque at its ±{tq['limit']:.3g} N·m limit for {tq['seconds']:.2f} s"
+            )
         sentence += "."
     else:
         outcome = "not settled"

@@ -37,13 +37,13 @@ of trajectories per second at best.
 import dataclasses
 import math
 import os
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
+from tqdm.auto import tqdm
 
 from twmr_drake.analysis import batch
 from twmr_drake.analysis.pool import process_map
@@ -76,7 +76,6 @@ __all__ = [
     "format_table",
     "write_sweep",
     "n_blocks",
-    "Progress",
 ]
 
 #: Two-sided 95 % standard normal quantile.
@@ -482,51 +481,6 @@ def _hardware_task(config: SweepConfig, scenario, criteria, draws):
     return outcome, fell_at
 
 
-# ----------------------------------------------------------------------------------------- progress
-class Progress:
-    """A one-line text progress indicator of ``total`` steps on ``stream`` (default stderr; no tqdm
-    here), enabled by default only when the stream is a terminal."""
-
-    def __init__(self, total: int, label: str = "", *, stream=None, enabled: bool | None = None):
-        self.total = max(0, int(total))
-        self.label = label
-        self.stream = stream if stream is not None else sys.stderr
-        if enabled is None:
-            try:
-                enabled = bool(self.stream.isatty())
-            except (AttributeError, ValueError):
-                enabled = False
-        self.enabled = enabled
-        self.done = 0
-        self._start = time.perf_counter()
-
-    def update(self, n: int = 1) -> None:
-        self.done += n
-        if not self.enabled:
-            return
-        frac = self.done / self.total if self.total else 1.0
-        width = 28
-        bar = "#" * int(round(width * frac))
-        elapsed = time.perf_counter() - self._start
-        eta = elapsed * (1 - frac) / frac if frac > 0 else float("nan")
-        self.stream.write(
-            f"\r{self.label} [{bar:<{width}}] {self.done}/{self.total} "
-            f"{elapsed:6.1f} s elapsed, ~{eta:5.1f} s left "
-        )
-        self.stream.flush()
-
-    def close(self) -> None:
-        if self.enabled:
-            self.stream.write("\n")
-            self.stream.flush()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-
 # ---------------------------------------------------------------------------------------- the sweep
 def _tasks(config: SweepConfig):
     return [(c, b) for c in config.controllers for b in range(n_blocks(config))]
@@ -536,7 +490,7 @@ def _run_packed(task: tuple) -> dict:
     return run_task(*task)
 
 
-def _run_local(text: str, tasks, workers: int, progress: Progress):
+def _run_local(text: str, tasks, workers: int, progress: tqdm):
     results = {}
     packed = [(text, c, b) for c, b in tasks]
     for task, result in zip(tasks, process_map(_run_packed, packed, workers)):
@@ -545,7 +499,7 @@ def _run_local(text: str, tasks, workers: int, progress: Progress):
     return results
 
 
-def _run_dask(text: str, tasks, workers: int, scheduler: str | None, progress: Progress):
+def _run_dask(text: str, tasks, workers: int, scheduler: str | None, progress: tqdm):
     try:
         # dask stays optional (the [dask] extra): imported only when this backend is chosen
         from distributed import Client, LocalCluster, as_completed  # noqa: PLC0415
@@ -592,7 +546,8 @@ def run_sweep(
 ) -> dict:
     """Run a sweep on ``backend`` "local" (``workers`` processes; 1: in this process) or "dask" (the
     cluster at ``scheduler``, ``tcp://host:8786``, or a LocalCluster of ``workers``); ``progress``:
-    a progress line on stderr (default: when stderr is a terminal).  Local processes are started
+    a ``tqdm.auto`` bar over the tasks (a widget in a notebook; default None: in a terminal only
+    when stderr is one; True: always; False: never).  Local processes are started
     with ``spawn``: a script calling this with ``workers > 1`` must guard its entry point with
     ``if __name__ == "__main__":``.
 
@@ -609,7 +564,12 @@ def run_sweep(
     text = dump_config(config)
     tasks = _tasks(config)
     start = time.perf_counter()
-    with Progress(len(tasks), f"sweep ({backend})", enabled=progress) as bar:
+    with tqdm(
+        total=len(tasks),
+        desc=f"sweep ({backend})",
+        unit="task",
+        disable=None if progress is None else not progress,  # None: off when stderr is no terminal
+    ) as bar:
         if backend == "local":
             results = _run_local(text, tasks, workers, bar)
         else:

@@ -115,9 +115,7 @@ def compare(
     ]
     for task in tasks:
         lines += ["", f"### {task}: {task_scenario(task, controllers[0]).description}", ""]
-        lines += [
-            f"- **{r['controller']}** {r['explanation']}" for r in rows if r["task"] == task
-        ]
+        lines += [f"- **{r['controller']}** {r['explanation']}" for r in rows if r["task"] == task]
     (out / "compare.md").write_text("\n".join(lines) + "\n")
     say(f"wrote {out}/compare.md, compare.json and one figure per task")
     return summary

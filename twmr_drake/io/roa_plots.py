@@ -24,7 +24,6 @@ import numpy as np
 from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
-
 from tqdm.auto import tqdm
 
 from twmr_drake.analysis.batch import FELL, NOT_SETTLED, OUTCOMES, SETTLED, BatchPool

@@ -89,6 +89,7 @@ def plot_sensitivity(result: dict) -> Figure:
     ax.set_yticks(range(len(params)))
     ax.set_yticklabels(params, fontsize=8)
     ax.set_xlabel("experiment (verdict and margin under the profile)", fontsize=8)
+    ax.set_ylabel("parameter of the profile (varied over its range)", fontsize=8)
     cbar = fig.colorbar(image, ax=ax, fraction=0.04, pad=0.02)
     cbar.set_label(label, fontsize=8)
     cbar.ax.tick_params(labelsize=7)
