@@ -40,6 +40,7 @@ __all__ = [
     "comparison_metrics",
     "SATURATED_AT",
     "BALANCING_TILT",
+    "EVIDENCE_WINDOW",
     "outcome_evidence",
     "explain_outcome",
 ]
@@ -138,9 +139,12 @@ def comparison_metrics(result) -> dict:
 #: saturated.
 SATURATED_AT = 0.98
 #: The evidence of a fall is taken while |θ − θ_r| stays below this [rad]: on the way down every
-#: limit saturates, whatever made the loop fall.
+#: limit saturates, whatever made the loop fall ...
 BALANCING_TILT = 0.2
-#: An evidence share (of the balancing samples) at or above this names a cause of a fall.
+#: ... and over at most this last stretch before that [s], so that a quiet start (a push task's
+#: first 5 s) does not dilute what happened just before the loss of balance.
+EVIDENCE_WINDOW = 1.0
+#: An evidence share (of the window's samples) at or above this names a cause of a fall.
 CAUSE_SHARE = 0.1
 
 
@@ -157,13 +161,16 @@ def outcome_evidence(result, hardware="nominal") -> dict:
     """What the logged arrays of a run say about its limits (JSON-ready).
 
     ``hardware``: the profile of the run (a name, a YAML path or a HardwareConfig; the result does
-    not carry it).  The shares are taken over the *balancing* samples, before |θ − θ_r| first passed
-    :data:`BALANCING_TILT` (all samples if it never did):
+    not carry it).  The evidence is taken over a *window* of the samples: while the robot still
+    balanced, before |θ − θ_r| first passed :data:`BALANCING_TILT` (``balancing_until``, the first
+    sample past it; None if it never did: the whole run), and at most the last
+    :data:`EVIDENCE_WINDOW` of that, from the push on when the push came before (``window_start``):
 
     * ``torque``: the limit [N·m] (the scenario's saturation, else the drive's current limit), the
-      share and the seconds of samples with |u| ≥ :data:`SATURATED_AT` × limit;
-    * ``speed``: the no-load wheel speed [m/s] (a drive with its voltage limit), the share of
-      samples whose wheel speed relative to the body, ẋ − rθ̇, reached :data:`SATURATED_AT` of it;
+      share and the seconds of samples with |u| ≥ :data:`SATURATED_AT` × limit, the first such time;
+    * ``speed``: the no-load wheel speed [m/s] (a drive with its voltage limit), the share and the
+      seconds of samples whose wheel speed relative to the body, ẋ − rθ̇, reached
+      :data:`SATURATED_AT` of it;
     * ``ranges`` (an FLC): per error e_j (the measured state the controller read minus the
       reference) the range m_j, the share of samples with |e_j| > m_j, the first such time and the
       largest |e_j|.
@@ -171,42 +178,46 @@ def outcome_evidence(result, hardware="nominal") -> dict:
     hw = _profile_config(hardware)
     s = result.scenario
     t = np.asarray(result.t, float)
+    state = np.asarray(result.state, float)
     e = np.asarray(result.measured, float) - np.asarray(result.reference, float)
-    true_e3 = np.asarray(result.state, float)[:, 2] - np.asarray(result.reference, float)[:, 2]
-    over = np.flatnonzero(np.abs(true_e3) > BALANCING_TILT)
+    over = np.flatnonzero(np.abs(state[:, 2] - np.asarray(result.reference)[:, 2]) > BALANCING_TILT)
     n = int(over[0]) if over.size and over[0] > 0 else len(t)
+    until = float(t[n]) if n < len(t) else None
+    k0 = 0 if until is None else int(np.searchsorted(t, until - EVIDENCE_WINDOW - 1e-9))
+    if until is not None and s.push is not None and s.push.start < until:
+        k0 = max(k0, int(np.searchsorted(t, s.push.start - 1e-9)))  # the disturbance on
+    w = slice(k0, n)
+    tw = t[w]
     period = float(s.controller_period)
     out = {
-        "balancing_until": float(t[n]) if n < len(t) else None,  # the first sample past it
-        "balancing_samples": n,
+        "balancing_until": until,
+        "window_start": float(t[k0]),
+        "window_samples": n - k0,
         "torque": None,
         "speed": None,
         "ranges": None,
     }
-    limits = [v for v in (s.torque_limit, hw.motor.torque_limit if hw.actuation else None) if v]
-    if limits:
-        limit = float(min(limits))
-        at = np.abs(np.asarray(result.torque, float)[:n]) >= SATURATED_AT * limit
-        out["torque"] = {
-            "limit": limit,
+
+    def saturated(at, limit) -> dict:
+        return {
+            "limit": float(limit),
             "share": float(np.mean(at)),
             "seconds": float(np.sum(at)) * period,
-            "first": _first_time(t[:n], at),
+            "first": _first_time(tw, at),
         }
+
+    limits = [v for v in (s.torque_limit, hw.motor.torque_limit if hw.actuation else None) if v]
+    if limits:
+        limit = min(limits)
+        out["torque"] = saturated(np.abs(result.torque[w]) >= SATURATED_AT * limit, limit)
     if hw.actuation and hw.motor.limit_voltage:
         r = s.plant.params.wheel_radius
         top = hw.motor.no_load_wheel_speed(r)
-        relative = result.state[:n, 1] - r * result.state[:n, 3]  # r(ẋ/r − θ̇)
-        at = np.abs(relative) >= SATURATED_AT * top
-        out["speed"] = {
-            "limit": float(top),
-            "share": float(np.mean(at)),
-            "seconds": float(np.sum(at)) * period,
-            "first": _first_time(t[:n], at),
-        }
+        relative = state[w, 1] - r * state[w, 3]  # r(ẋ/r − θ̇)
+        out["speed"] = saturated(np.abs(relative) >= SATURATED_AT * top, top)
     if isinstance(s.controller, Fuzzy):
         ranges = np.asarray(s.controller.ranges, float)
-        outside = np.abs(e[:n]) > ranges
+        outside = np.abs(e[w]) > ranges
         out["ranges"] = [
             {
                 "error": f"e{j + 1}",
@@ -214,8 +225,8 @@ def outcome_evidence(result, hardware="nominal") -> dict:
                 "unit": STATE_UNITS[j],
                 "range": float(ranges[j]),
                 "share": float(np.mean(outside[:, j])),
-                "first": _first_time(t[:n], outside[:, j]),
-                "max_abs": float(np.max(np.abs(e[:n, j]))),
+                "first": _first_time(tw, outside[:, j]),
+                "max_abs": float(np.max(np.abs(e[w, j]))),
             }
             for j in range(4)
         ]
@@ -225,9 +236,11 @@ def outcome_evidence(result, hardware="nominal") -> dict:
 def _fall_causes(ev: dict, result) -> list[str]:
     """The causes of a fall that the evidence names, strongest first."""
     causes = []
+    until = ev["balancing_until"]
+    span = until - ev["window_start"] if until is not None else None
     window = (
-        f"before the tilt error passed {BALANCING_TILT:g} rad at {ev['balancing_until']:.2f} s"
-        if ev["balancing_until"] is not None
+        f"in the {span:.2f} s before the tilt error passed {BALANCING_TILT:g} rad at {until:.2f} s"
+        if until is not None
         else "while balancing"
     )
     tq = ev["torque"]
@@ -240,7 +253,8 @@ def _fall_causes(ev: dict, result) -> list[str]:
     if sp is not None and sp["share"] >= CAUSE_SHARE:
         causes.append(
             f"the wheel speed relative to the body was at the drive's {sp['limit']:.3g} m/s limit "
-            f"for {sp['seconds']:.2f} s ({100 * sp['share']:.0f} % of the samples {window})"
+            f"for {sp['seconds']:.2f} s from {sp['first']:.2f} s ({100 * sp['share']:.0f} % of "
+            f"the samples {window})"
         )
     ranges = [g for g in sorted(ev["ranges"] or [], key=lambda g: -g["share"])]
     ranges = [g for g in ranges if g["share"] >= CAUSE_SHARE]
@@ -261,10 +275,16 @@ def _fall_causes(ev: dict, result) -> list[str]:
         return causes
     e3 = np.asarray(result.state, float)[:, 2] - np.asarray(result.reference, float)[:, 2]
     crossings = int(np.sum(np.diff(np.sign(e3[np.abs(e3) > 1e-9])) != 0))
-    limits = "no drive limit in this profile" if tq is None and sp is None else "no limit reached"
+    limits = (
+        "the profile has no drive limit"
+        if tq is None and sp is None
+        else f"no drive limit was reached in {CAUSE_SHARE:.0%} of the samples {window}"
+    )
+    if ev["ranges"] is not None:
+        limits += " and no FLC range was exceeded in as many"
     return [
-        f"{limits} and no range exceeded: the loop diverged by itself "
-        f"(the tilt error changed sign {crossings} times on the way)"
+        f"{limits}: the loop diverged by itself (the tilt error changed sign {crossings} times on "
+        "the way)"
     ]
 
 
@@ -304,7 +324,7 @@ def explain_outcome(result, hardware="nominal") -> dict:
         causes = _fall_causes(ev, result)
         push = ""
         if s.push is not None and result.fell_at >= s.push.start:
-            push = f" {result.fell_at - s.push.start:.2f} s after the push at {s.push.start:g} s"
+            push = f", {result.fell_at - s.push.start:.2f} s after the push at {s.push.start:g} s,"
         sentence = f"fell at {result.fell_at:.2f} s{push} because " + "; and ".join(causes) + "."
     elif k["settled"]:
         outcome = "settled"
