@@ -17,8 +17,9 @@ from twmr_drake.analysis import calibration
 from twmr_drake.analysis.compare import task_scenario
 from twmr_drake.analysis.experiments import equivalent_gain_study
 from twmr_drake.analysis.roa.sampled import grid_map
+from twmr_drake.analysis.sweeps import load_config, run_sweep
 from twmr_drake.cli.app import main
-from twmr_drake.io.plotting import plot_equivalent_gains, plot_overlay, plot_result
+from twmr_drake.io.plotting import plot_equivalent_gains, plot_overlay, plot_result, plot_sweep
 from twmr_drake.io.roa_plots import plot_comparison, plot_map
 from twmr_drake.model.plant import STATE_NAMES, STATE_UNITS
 from twmr_drake.scenarios import builtin_scenario
@@ -161,6 +162,26 @@ def test_roa_comparison_has_one_legend_off_every_panel(maps):
     for ax in _visible_axes(fig):
         assert "[" in ax.get_xlabel() and "[" in ax.get_ylabel()
     assert len(fig.legends) == 1 and not any(ax.get_legend() for ax in fig.axes)
+    _assert_legends_off_the_data(fig)
+    plt.close("all")
+
+
+def test_sweep_figure_names_the_profile_and_shows_the_rates():
+    config = load_config()
+    config.samples, config.controllers, config.duration = 6, ["lqr", "flc"], 2.0
+    summary = run_sweep(config, workers=1, progress=False)
+    fig = plot_sweep(summary)
+    assert "(nominal profile)" in fig.get_suptitle()
+    assert "(hardware profile)" in plot_sweep(summary, profile="hardware").get_suptitle()
+    (ax,) = fig.axes
+    assert _units(ax.get_ylabel()) == "%" and ax.get_xlabel() == "controller"
+    heights = [bar.get_height() for bar in ax.patches]
+    for k, c in enumerate(config.controllers):  # settled bars first, then upright bars
+        r = summary["results"][c]
+        assert heights[k] == pytest.approx(100 * r["settled"] / r["n"])
+        assert heights[len(config.controllers) + k] == pytest.approx(
+            100 * (r["n"] - r["fell"]) / r["n"]
+        )
     _assert_legends_off_the_data(fig)
     plt.close("all")
 

@@ -179,6 +179,7 @@ def test_sweep_command_writes_results(tmp_path, capsys):
     assert saved["results"] == out["results"] and len(saved["outcomes"]["lqr"]) == 16
     assert "| lqr |" in (tmp_path / "o" / "sweep.md").read_text()
     assert load_config_text((tmp_path / "o" / "sweep_config.yaml").read_text()).samples == 16
+    assert (tmp_path / "o" / "sweep.png").stat().st_size > 5_000
 
 
 @pytest.mark.parametrize(

@@ -3,7 +3,7 @@ initial states.
 
 Monte Carlo over parameter errors (YAML: normal/uniform, relative or absolute, seeded) and initial
 states; success rate (settled) per controller with Wilson 95% intervals.  Writes DIR/sweep.json,
-DIR/sweep.md and DIR/sweep_config.yaml.
+DIR/sweep.md, DIR/sweep_config.yaml and DIR/sweep.png.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ import importlib.util
 
 from twmr_drake.analysis import sweeps
 from twmr_drake.cli import args as cli
+from twmr_drake.io.plotting import plot_sweep
 from twmr_drake.model.serialize import json_text
 
 __all__ = ["register", "run"]
@@ -34,7 +35,7 @@ def register(subparsers) -> None:
     help = "Dask scheduler address (tcp://host:8786); default: a LocalCluster on 127.0.0.1"
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help=help)
     cli.add_workers(p, 2, "worker processes (default 2)")
-    cli.add_out(p, None, "write sweep.json, sweep.md, sweep_config.yaml here")
+    cli.add_out(p, None, "write sweep.json, sweep.md, sweep_config.yaml and sweep.png here")
     cli.add_json(p, "print the summary as JSON (without per-sample outcomes)")
 
 
@@ -66,11 +67,13 @@ def run(args) -> int:
         raise cli.CliError(f"sweep failed: {err}") from None
     if out is not None:
         sweeps.write_sweep(summary, out)
+        profile = config.hardware_profile if config.model == "hardware" else config.model
+        plot_sweep(summary, out / "sweep.png", profile=profile)
     brief = {k: v for k, v in summary.items() if k not in ("outcomes", "config")}
     if args.json:
         print(json_text(brief, indent=2))
     else:
         print(sweeps.format_table(summary), end="")
         if out is not None:
-            print(f"wrote {out}/sweep.json, sweep.md, sweep_config.yaml")
+            print(f"wrote {out}/sweep.json, sweep.md, sweep_config.yaml, sweep.png")
     return 0

@@ -23,6 +23,7 @@ __all__ = [
     "plot_result",
     "plot_equivalent_gains",
     "plot_overlay",
+    "plot_sweep",
     "finish_figure",
 ]
 
@@ -171,6 +172,42 @@ def plot_overlay(results: dict, path=None, *, title="", profile=None):
     fig.legend(handles=handles, loc="outside lower center", ncols=4, fontsize=8)
     text = f"{title} ({_profile_text(profile)})" if title else _profile_text(profile)
     return finish_figure(fig, path, text)
+
+
+def plot_sweep(summary: dict, path=None, *, profile: str | None = None):
+    """A robustness sweep's success rates (settled, and upright) per controller with their 95 %
+    Wilson intervals (the summary of :func:`twmr_drake.analysis.sweeps.run_sweep`).
+
+    ``profile``: named in the title (default: the sweep's model, "nominal" or "hardware").
+    """
+    results = summary["results"]
+    names = list(results)
+    fig, ax = plt.subplots(figsize=(max(5.0, 1.1 * len(names) + 2.5), 4.5), layout="constrained")
+    x = np.arange(len(names))
+    for offset, key, ci, label, color in (
+        (-0.18, "success_rate", "ci95", "settled", "tab:green"),
+        (0.18, "upright_rate", "upright_ci95", "upright (did not fall)", "tab:blue"),
+    ):
+        rate = np.array([100 * results[c][key] for c in names])
+        lo = np.array([100 * results[c][ci][0] for c in names])
+        hi = np.array([100 * results[c][ci][1] for c in names])
+        ax.bar(x + offset, rate, width=0.34, color=color, alpha=0.8, label=label)
+        yerr = np.maximum(0.0, [rate - lo, hi - rate])  # 0, not −1e−15, at a rate of 0 or 100 %
+        ax.errorbar(x + offset, rate, yerr=yerr, fmt="none", ecolor="k", lw=1)
+    ax.set_xticks(x, names)
+    ax.set_xlabel("controller")
+    ax.set_ylabel("share of the samples [%]")
+    ax.set_ylim(0, 105)
+    ax.grid(alpha=0.3, axis="y")
+    handles = ax.get_legend_handles_labels()[0]
+    handles.append(Line2D([], [], color="k", lw=1, marker="|", label="95 % Wilson interval"))
+    fig.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=8)
+    model = profile or summary.get("model", "nominal")
+    title = (
+        f"Robustness sweep ({_profile_text(model)}): {summary['samples']} samples per controller, "
+        f"seed {summary['seed']}; varied: {', '.join(summary['varied']) or 'initial states only'}"
+    )
+    return finish_figure(fig, path, title)
 
 
 def _freeze_y_ticks(fig) -> None:
