@@ -234,3 +234,12 @@ def test_the_legend_check_catches_a_legend_on_the_data():
     with pytest.raises(AssertionError):
         _assert_legends_off_the_data(fig)
     plt.close(fig)
+
+
+def test_titles_name_the_hardware_profile_of_hardware_runs(tilt):
+    scenario = dataclasses.replace(task_scenario("tilt", "lqr"), duration=0.5)
+    hardware = simulate(scenario, hardware="hardware")
+    assert "(hardware profile)" in plot_result(hardware).get_suptitle()
+    both = plot_overlay({"nominal": tilt, "hardware": hardware}, title="tilt")
+    assert both.get_suptitle() == "tilt (nominal and hardware profiles)"
+    plt.close("all")

@@ -11,6 +11,7 @@ import textwrap
 import matplotlib.pyplot as plt  # the backend is the user's (the command line selects Agg)
 import numpy as np
 from matplotlib.lines import Line2D
+from matplotlib.ticker import AutoLocator, MaxNLocator
 
 from twmr_drake.model.plant import STATE_NAMES, STATE_UNITS
 from twmr_drake.sim.metrics import target_position
@@ -45,7 +46,13 @@ def result_profile(result) -> str:
 
 
 def _profile_text(profile) -> str:
-    return f"{profile} profile"
+    """ "nominal profile"; several profiles (a list) as "nominal and hardware profiles"."""
+    if isinstance(profile, str):
+        return f"{profile} profile"
+    names = list(dict.fromkeys(profile))
+    if len(names) == 1:
+        return f"{names[0]} profile"
+    return f"{', '.join(names[:-1])} and {names[-1]} profiles"
 
 
 def _mark_events(ax, result):
@@ -147,11 +154,11 @@ def plot_overlay(results: dict, path=None, *, title="", profile=None):
     """x, θ and u of several runs (name → result) on shared axes, for controller comparisons.
 
     Each run's reference x_r and θ_r is drawn dashed (one black line when the runs share it), the
-    target x_d dotted.  ``profile``: named in the title (default :func:`result_profile` of the
-    first run); ``title``: the rest of it.
+    target x_d dotted.  ``profile``: named in the title (default: the runs' :func:`result_profile`,
+    each named once); ``title``: the rest of it.
     """
     first = next(iter(results.values()))
-    profile = profile or result_profile(first)
+    profile = profile or [result_profile(r) for r in results.values()]
     fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8.0, 7.5), layout="constrained")
     colors = {name: f"C{k % 10}" for k, name in enumerate(results)}
     for name, r in results.items():
@@ -210,18 +217,24 @@ def plot_sweep(summary: dict, path=None, *, profile: str | None = None):
     return finish_figure(fig, path, title)
 
 
-def _freeze_y_ticks(fig) -> None:
-    """Fix each axes' y ticks where a first layout put them.
+def _fix_y_tick_count(fig) -> None:
+    """Give each axes' automatic y ticks a fixed count of intervals.
 
-    The constrained layout sizes the margin for the tick labels it sees, and the automatic ticks
-    depend on the axes' height, which the layout changes: a longer label ("−0.050" for "−0.05")
-    after the last pass would stick out of the figure.
+    The constrained layout sizes the margin for the tick labels it sees, and the automatic locator
+    picks more or fewer ticks as the layout changes an axes' height: a longer label ("−0.050" for
+    "−0.05") after the last pass would stick out of the figure.  A fixed count keeps the ticks
+    independent of the height.
     """
-    fig.draw_without_rendering()
     for ax in fig.axes:
-        if ax.get_visible() and not hasattr(ax, "_colorbar"):
-            lo, hi = sorted(ax.get_ylim())
-            ax.set_yticks([v for v in ax.get_yticks() if lo <= v <= hi])
+        locator = ax.yaxis.get_major_locator()
+        if type(locator) is AutoLocator and not hasattr(ax, "_colorbar"):
+            ax.yaxis.set_major_locator(MaxNLocator(nbins=_Y_TICK_INTERVALS, steps=_TICK_STEPS))
+
+
+#: The y ticks of a constrained figure: at most this many intervals, of 1, 2, 2.5 or 5 × 10^k
+#: (the steps of matplotlib's own AutoLocator).
+_Y_TICK_INTERVALS = 5
+_TICK_STEPS = (1, 2, 2.5, 5, 10)
 
 
 def finish_figure(fig, path=None, title: str = "", fontsize: int = 10):
@@ -237,7 +250,7 @@ def finish_figure(fig, path=None, title: str = "", fontsize: int = 10):
     if fig.get_layout_engine() is None:
         fig.tight_layout()
     else:
-        _freeze_y_ticks(fig)
+        _fix_y_tick_count(fig)
     if path is not None:
         fig.savefig(path, dpi=110)
         plt.close(fig)
