@@ -6,6 +6,7 @@ Checked on the artists (never by image comparison).
 
 import dataclasses
 import io
+import math
 import sys
 
 import matplotlib
@@ -128,8 +129,8 @@ def test_overlay_draws_the_reference_names_the_profile_and_labels_units(setpoint
 
     def drawn(ax, r, column):
         return any(
-            len(line.get_ydata()) == len(r.t)
-            and np.allclose(line.get_ydata(), r.reference[:, column])
+            len(line.get_ydata()) >= len(r.t)
+            and np.allclose(line.get_ydata()[: len(r.t)], r.reference[:, column])
             and line.get_linestyle() == "--"
             for line in ax.get_lines()
         )
@@ -143,6 +144,25 @@ def test_overlay_draws_the_reference_names_the_profile_and_labels_units(setpoint
     assert any(lab.startswith(f"reference {STATE_NAMES[2]}_r") for lab in labels)
     assert any("1.5" in lab for lab in labels) and set(results) <= set(labels)
     _assert_legends_off_the_data(fig)
+    plt.close("all")
+
+
+def test_slope_overlay_draws_the_equilibrium_lean_once_though_a_run_fell():
+    results = {c: _short("slope", c, 2.0) for c in ("lqr", "flc")}
+    assert results["flc"].status == "fell" and len(results["flc"].t) < len(results["lqr"].t)
+    fig = plot_overlay(results, title="slope")
+    p = results["lqr"].scenario.plant.params
+    phi = math.radians(results["lqr"].scenario.slope_deg)
+    theta_e = math.asin(  # (11)
+        p.wheel_radius
+        * math.sin(phi)
+        * (p.pendulum_mass + p.wheel_mass)
+        / (p.pendulum_mass * p.com_distance)
+    )
+    dashed = [line for line in fig.axes[1].get_lines() if line.get_linestyle() == "--"]
+    assert len(dashed) == 1 and np.allclose(dashed[0].get_ydata(), theta_e)
+    assert len(dashed[0].get_ydata()) == len(results["lqr"].t)
+    assert f"reference {STATE_NAMES[2]}_r" in _legend_labels(fig)
     plt.close("all")
 
 

@@ -138,15 +138,19 @@ def plot_equivalent_gains(arrays, path=None, *, title=None, profile=None):
 
 def _reference_lines(ax, results: dict, column: int, colors: dict, label: str) -> list:
     """The reference column ``column`` of the runs on ``ax``: one black dashed line when the runs
-    share it, else one dashed line per run in its colour; returns the legend handles."""
-    refs = [np.asarray(r.reference[:, column]) for r in results.values()]
-    first = next(iter(results.values()))
-    shared = all(len(v) == len(refs[0]) and np.allclose(v, refs[0]) for v in refs)
+    share it (a run that fell early shares the start of it), else one dashed line per run in its
+    colour; returns the legend handles."""
+    longest = max(results.values(), key=lambda r: len(r.t))
+    ref = np.asarray(longest.reference[:, column])
+    shared = all(
+        len(r.t) <= len(ref) and np.allclose(r.reference[:, column], ref[: len(r.t)])
+        for r in results.values()
+    )
     if shared:
-        ax.plot(first.t, refs[0], "k--", lw=1.0)
+        ax.plot(longest.t, ref, "k--", lw=1.0)
         return [Line2D([], [], color="k", ls="--", lw=1.0, label=label)]
-    for (name, r), v in zip(results.items(), refs):
-        ax.plot(r.t, v, ls="--", lw=0.8, color=colors[name])
+    for name, r in results.items():
+        ax.plot(r.t, r.reference[:, column], ls="--", lw=0.8, color=colors[name])
     return [Line2D([], [], color="grey", ls="--", lw=0.8, label=f"{label} (each run's own)")]
 
 
