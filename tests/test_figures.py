@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from twmr_drake.analysis import calibration
+from twmr_drake.analysis import sensitivity as sens
 from twmr_drake.analysis.compare import task_scenario
 from twmr_drake.analysis.experiments import equivalent_gain_study
 from twmr_drake.analysis.roa.sampled import grid_map
@@ -22,6 +23,7 @@ from twmr_drake.analysis.sweeps import load_config, run_sweep
 from twmr_drake.cli.app import main
 from twmr_drake.io.plotting import plot_equivalent_gains, plot_overlay, plot_result, plot_sweep
 from twmr_drake.io.roa_plots import plot_comparison, plot_map
+from twmr_drake.io.sensitivity_plots import plot_sensitivity
 from twmr_drake.model.plant import STATE_NAMES, STATE_UNITS
 from twmr_drake.scenarios import builtin_scenario
 from twmr_drake.sim.runner import simulate
@@ -204,6 +206,35 @@ def test_sweep_figure_names_the_profile_and_shows_the_rates():
         )
     _assert_legends_off_the_data(fig)
     plt.close("all")
+
+
+def _linear_margin(task):
+    """A sensitivity evaluator without simulation: the margin is linear in the stiction."""
+    _, _, values, spec, _ = task
+    margin = values["drive_resistance.stiction"] / 0.15 - 0.4
+    return {
+        "experiments": {
+            n: {"agrees": margin >= 0, "margin": margin, "status": "completed"} for n, _ in spec
+        }
+    }
+
+
+def test_sensitivity_figure_names_the_profile_and_labels_its_axes():
+    box = sens.select_parameters(["drive_resistance.stiction"])
+    study = sens.study(
+        box,
+        experiments=("fig9",),
+        points=3,
+        trajectories=0,
+        evaluator=_linear_margin,
+        workers=1,
+        progress=False,
+    )
+    fig = plot_sensitivity(study)
+    ax = fig.axes[0]
+    assert "(hardware profile)" in ax.get_title()
+    assert ax.get_xlabel() and ax.get_ylabel() and fig.axes[1].get_ylabel()  # the colour bar
+    assert [t.get_text() for t in ax.get_yticklabels()] == ["drive_resistance.stiction"]
 
 
 # ------------------------------------------------------------------------------ progress bars

@@ -18,8 +18,9 @@ def _and(names) -> str:
 def register(subparsers) -> None:
     """Add ``compare`` to the ``twmr-drake`` sub-parsers."""
     description = (
-        f"Run {_and(CONTROLLER_NAMES)} in the tasks {_and(TASKS)}; write compare.md, compare.json "
-        "and TASK.png."
+        f"Run {_and(CONTROLLER_NAMES)} in the tasks {_and(TASKS)}; write compare.md (the metrics "
+        "and one sentence per run on why it ended as it did), compare.json and TASK.png (the "
+        "runs and their references)."
     )
     p = cli.add_command(subparsers, "compare", run, __doc__, description)
     p.add_argument(
