@@ -101,7 +101,9 @@ def write_run_files(
     written = {}
     if diagram is not None:
         written["dot"] = write_diagram(diagram, out / f"{name}.dot")
-    plot_result(result, out / f"{name}.png")  # atomic: io/plotting saves with files.save_figure
+    plot_result(
+        result, out / f"{name}.png", profile=profile
+    )  # atomic: io/plotting saves with files.save_figure
     written["png"] = out / f"{name}.png"
     arrays = result.arrays()
     written["npz"] = files.save_npz(out / f"{name}.npz", **{k: arrays[k] for k in RUN_ARRAYS})
@@ -113,12 +115,12 @@ def write_run_files(
     return written
 
 
-def write_study_files(out, name: str, arrays: dict, scenario) -> dict:
+def write_study_files(out, name: str, arrays: dict, scenario, *, profile: str = "nominal") -> dict:
     """The files of a computation that is not a run (fig18's equivalent gains): NAME.png
     (:func:`twmr_drake.io.plotting.plot_equivalent_gains`), NAME.npz (``arrays``) and NAME.yaml;
     returns ``{kind: path}``."""
     out = Path(out)
-    plot_equivalent_gains(arrays, out / f"{name}.png")
+    plot_equivalent_gains(arrays, out / f"{name}.png", profile=profile)
     return {
         "png": out / f"{name}.png",
         "npz": files.save_npz(out / f"{name}.npz", **arrays),

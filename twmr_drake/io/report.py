@@ -173,7 +173,7 @@ def run_experiment(
         arrays, metrics = equivalent_gain_study(scenario)
         status, fell_at, result = "completed", None, None
         if write_files:
-            write_study_files(out, name, arrays, scenario)
+            write_study_files(out, name, arrays, scenario, profile=profile)
     else:
         loop = make_closed_loop(scenario, hardware=profile)
         scenario = loop.scenario  # a push given by its displacement now has its solved force
