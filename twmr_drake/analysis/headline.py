@@ -2,8 +2,8 @@
 
 :data:`CONTROLLERS` (the registry's flc, linear_k, linear_2k and, for scale, lqr) run the four
 :data:`TASKS` (a tilt start, the paper's push, reference (3)–(4), reference (15); the scenarios of
-:func:`twmr_drake.analysis.compare.task_scenario`, the push replaced by the paper's, about 0.15 m
-of wheel travel) in each profile — over the sensor-noise seeds under a noisy profile.  The table
+:func:`twmr_drake.analysis.compare.task_scenario`, the push task Fig. 8's scenario with the
+controller swapped) in each profile — over the sensor-noise seeds under a noisy profile.  The table
 (:func:`headline_table`) gives per cell the runs that fall, the runs that settle, the median
 settling time and the evidence for a mechanism (drive saturation, the speed limit, the FLC's
 membership ranges exceeded, the loop's slow mode); :func:`compare_cells` decides which of two
@@ -21,19 +21,23 @@ from dataclasses import dataclass
 import numpy as np
 
 from twmr_drake.analysis.compare import comparison_metrics, task_scenario
+from twmr_drake.analysis.experiments import EXPERIMENTS, scenario_for
 from twmr_drake.analysis.explain import hardware_slow_mode, nominal_slow_mode
 from twmr_drake.analysis.verdicts import UNRESOLVED, has_displacement_push, profile_config
+from twmr_drake.control.registry import controller_config
 from twmr_drake.errors import ScenarioError
 from twmr_drake.model.paper import PAPER_RANGES
-from twmr_drake.scenarios import Fuzzy, Push, Scenario
+from twmr_drake.scenarios import Fuzzy, Scenario
 from twmr_drake.sim.runner import simulate
 
 __all__ = [
     "CONTROLLERS",
     "TASKS",
-    "PAPER_PUSH",
     "HeadlineRun",
     "headline_scenario",
+    "shared_experiments",
+    "observation",
+    "unresolved_observation",
     "run_headline",
     "headline_modes",
     "headline_table",
@@ -43,10 +47,10 @@ __all__ = [
 
 #: The compared controllers (control/registry.py names): the claim's three, and the LQR for scale.
 CONTROLLERS = ("flc", "linear_k", "linear_2k", "lqr")
-#: task → (the compare task it is built on, what it is).
+#: task → (the compare task, or the paper's experiment, it is built on; what it is).
 TASKS = {
     "tilt": ("tilt", "regulation from a 0.1 rad tilt"),
-    "push": ("push", "the paper's push at 5 s"),
+    "push": ("fig8", "Fig. 8's scenario and push (0.15 m of wheel travel at 15 s)"),
     "reference (3)-(4)": ("setpoint", "x_d = 1.5 m along reference (3)-(4)"),
     "reference (15)": ("setpoint_modified", "x_d = 1.5 m along the modified reference (15)"),
 }
@@ -58,32 +62,48 @@ SATURATED_AT = 0.98
 #: The saturation evidence is taken while |θ| stays below this [rad] (before a fall).
 BALANCING_TILT = 0.2
 
-_PUSH_FIELDS = {f.name for f in dataclasses.fields(Push)}
-#: The paper's push in words; by displacement (0.15 m) where the scenarios support it, else the
-#: 3 N, 0.1 s pulse that gives about 0.15 m under the FLC.
-PAPER_PUSH = (
-    "a push solved for 0.15 m of wheel travel"
-    if "displacement" in _PUSH_FIELDS
-    else "a 3 N, 0.1 s push (about 0.15 m of wheel travel under the FLC)"
-)
-
-
-def _paper_push(start: float) -> Push:
-    if "displacement" in _PUSH_FIELDS:
-        return Push(start=start, displacement=0.15)
-    return Push(start=start, force=3.0, duration=0.1)
-
 
 def headline_scenario(task: str, controller: str) -> Scenario:
-    """The scenario of one headline task with one controller."""
+    """The scenario of one headline task with one controller.
+
+    The push task is the paper's own (Fig. 8's scenario with the controller swapped), so that the
+    FLC's push runs are fig8's runs (:func:`shared_experiments`)."""
     if task not in TASKS:
         raise ValueError(f"unknown headline task {task!r}; known: {', '.join(TASKS)}")
-    s = task_scenario(TASKS[task][0], controller)
-    if task == "push":
-        s = dataclasses.replace(
-            s, push=_paper_push(s.push.start), description=TASKS[task][1], name="headline_push"
+    base = TASKS[task][0]
+    if base in EXPERIMENTS:
+        s = scenario_for(base)
+        return dataclasses.replace(
+            s,
+            controller=controller_config(controller),
+            name=f"headline_{task}_{controller}",
+            description=TASKS[task][1],
         )
-    return s
+    return task_scenario(base, controller)
+
+
+def _unnamed(s: Scenario) -> Scenario:
+    return dataclasses.replace(s, name="", description="")
+
+
+def shared_experiments(names) -> dict:
+    """{(task, controller): experiment}: the headline runs that are runs of the paper's
+    experiments in ``names`` (the same scenario but for its name and description), so that
+    ``reproduce`` runs them once."""
+    scenarios = {n: _unnamed(scenario_for(n)) for n in names if _has_scenario(n)}
+    out = {}
+    for task in TASKS:
+        for c in CONTROLLERS:
+            mine = _unnamed(headline_scenario(task, c))
+            for n, s in scenarios.items():
+                if s == mine:
+                    out[(task, c)] = n
+                    break
+    return out
+
+
+def _has_scenario(name: str) -> bool:
+    return name != "fig18" and EXPERIMENTS[name].evaluate is None
 
 
 @dataclass(frozen=True)
@@ -123,31 +143,38 @@ def _saturation(result, profile: str) -> dict:
     return out
 
 
+def observation(result, profile: str) -> dict:
+    """What the table keeps of one run (a SimulationResult under ``profile``): the comparison
+    metrics and the saturation evidence."""
+    return {**comparison_metrics(result), **_saturation(result, profile)}
+
+
+def unresolved_observation(error: str) -> dict:
+    """The observation of a run whose push could not be solved: the loop moves the wheel farther
+    than the push asks without one, so it does not settle."""
+    return {
+        "status": UNRESOLVED,
+        "fell_at": None,
+        "settled": False,
+        "settling_time": None,
+        "iae_e1": None,
+        "torque_saturated": False,
+        "speed_saturated": False,
+        "range_exceeded": None,
+        "error": error,
+    }
+
+
 def run_headline(run: HeadlineRun) -> dict:
-    """Simulate one run: plain data (the comparison metrics and the saturation evidence)."""
+    """Simulate one run (no files): plain data (the run, then its :func:`observation`)."""
     scenario = headline_scenario(run.task, run.controller)
     try:
         result = simulate(scenario, hardware=profile_config(run.profile), seed=run.seed)
     except ScenarioError as exc:
         if not has_displacement_push(scenario):
             raise
-        return {  # the loop moves farther than the push asks without one: it does not settle
-            **dataclasses.asdict(run),
-            "status": UNRESOLVED,
-            "fell_at": None,
-            "settled": False,
-            "settling_time": None,
-            "iae_e1": None,
-            "torque_saturated": False,
-            "speed_saturated": False,
-            "range_exceeded": None,
-            "error": str(exc),
-        }
-    return {
-        **dataclasses.asdict(run),
-        **comparison_metrics(result),
-        **_saturation(result, run.profile),
-    }
+        return {**dataclasses.asdict(run), **unresolved_observation(str(exc))}
+    return {**dataclasses.asdict(run), **observation(result, run.profile)}
 
 
 def headline_modes(controller: str, profile: str) -> dict:
@@ -315,6 +342,16 @@ def _join(items: dict) -> str:
     return "; ".join(f"{text} ({', '.join(tasks)})" for text, tasks in items.items())
 
 
+#: The short name of each mechanism :func:`_mechanisms` tags, for the one-sentence verdict.
+_SHORT = {
+    "torque": "drive torque saturation before a fall",
+    "speed": "the wheel at the speed limit before a fall",
+    "membership": "the FLC's membership saturation (its gain below k)",
+    "gain": "the FLC's gain falling from 2k toward k away from the origin",
+    "slow": "a faster-growing or less damped slow mode",
+}
+
+
 def claim_sentence(profile: str, tasks: dict, modes: dict | None = None) -> dict:
     """Whether the claim (the FLC does better than k and 2k) holds in ``profile`` and why, from
     its table ``tasks`` ({task: {controller: cell}}) and the loops' slow modes ``modes``
@@ -323,13 +360,15 @@ def claim_sentence(profile: str, tasks: dict, modes: dict | None = None) -> dict
     Returns ``holds`` ("yes": the FLC does better than both in every task; "partly": better than
     one of them in some task; "no"), ``wins`` (the tasks it does better than both in),
     ``per_task`` ({task: {"vs k": outcome, "on vs k": what decided, "vs 2k": ..., ...}}),
-    ``details`` (one clause per decided comparison: who lost, on what, the evidence) and the
-    ``sentence``.
+    ``details`` (one clause per decided comparison: who lost, on what, the evidence), the
+    ``sentence`` (one plain sentence: whether the claim holds, how often the FLC wins against
+    each, and by which mechanisms it wins and loses) and ``because`` (the evidence per rival).
     """
     modes = modes or {}
     per_task, wins, details = {}, [], []
     by_rival = {
-        r: {"outcomes": [], "won": {}, "lost": {}, "tied": []} for r in ("linear_k", "linear_2k")
+        r: {"outcomes": [], "won": {}, "lost": {}, "tied": [], "won_tags": {}, "lost_at": []}
+        for r in ("linear_k", "linear_2k")
     }
     for task, cells in tasks.items():
         row = {}
@@ -350,6 +389,11 @@ def claim_sentence(profile: str, tasks: dict, modes: dict | None = None) -> dict
             bucket = acc["lost" if loser == "flc" else "won"]
             for _, t in why or [("", "a mechanism the table does not identify")]:
                 bucket.setdefault(t, []).append(task)
+            if loser == "flc":
+                acc["lost_at"].append((task, [tag for tag, _ in why]))
+            else:
+                for tag, _ in why:
+                    acc["won_tags"].setdefault(tag, None)
         per_task[task] = row
         if row["vs k"] == "better" and row["vs 2k"] == "better":
             wins.append(task)
@@ -374,11 +418,39 @@ def claim_sentence(profile: str, tasks: dict, modes: dict | None = None) -> dict
                 "is 2k: the same slow mode)"
             )
         clauses.append(", ".join(bits))
-    sentence = f"{profile}: {verdict}: " + "; ".join(clauses) + "."
     return {
         "holds": holds,
         "wins": wins,
         "per_task": per_task,
         "details": details,
-        "sentence": sentence,
+        "sentence": _short_sentence(profile, verdict, by_rival, len(tasks)),
+        "because": f"{profile}: " + "; ".join(clauses) + ".",
     }
+
+
+def _short_sentence(profile: str, verdict: str, by_rival: dict, n: int) -> str:
+    """One plain sentence: the verdict, the FLC's wins per rival, the mechanisms of its wins
+    (the rivals' losses) and of its losses."""
+    counts = " and ".join(
+        f"than {_NAMES[r]} in {acc['outcomes'].count('better')} of {n}"
+        for r, acc in by_rival.items()
+    )
+    text = f"{profile}: {verdict}: the FLC does better {counts} tasks"
+    won: dict = {}
+    for r, acc in by_rival.items():
+        for tag in acc["won_tags"]:
+            won.setdefault(tag, []).append(_NAMES[r])
+    if won:
+        text += ", its rivals losing through " + "; ".join(
+            f"{_SHORT[tag]} ({', '.join(who)})" for tag, who in won.items()
+        )
+    lost = [
+        f"against {_NAMES[r]} in {task} ("
+        + (", ".join(_SHORT[t] for t in tags) or "a mechanism the table does not identify")
+        + ")"
+        for r, acc in by_rival.items()
+        for task, tags in acc["lost_at"]
+    ]
+    if lost:
+        text += "; it does worse " + "; ".join(lost)
+    return text + "."

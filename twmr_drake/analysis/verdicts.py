@@ -71,7 +71,8 @@ class RunTask:
     """One metrics-only run: experiment ``name`` under ``profile`` (with ``overlay``, a tuple of
     (dotted path, value) pairs, merged over it) at sensor-noise ``seed`` and integrator
     ``accuracy`` (None: the profile's).  ``role`` says what the run is for ("seed", "tolerance",
-    "ablation"), ``label`` names the ablation."""
+    "ablation"), ``label`` names the ablation; with ``headline`` the run also keeps what the
+    headline table observes of it (``reproduce`` runs a headline run that is this run once)."""
 
     name: str
     profile: str
@@ -80,6 +81,7 @@ class RunTask:
     overlay: tuple = ()
     role: str = "seed"
     label: str = ""
+    headline: bool = False
 
 
 def profile_config(profile: str, overlay=()) -> HardwareConfig:
@@ -193,11 +195,11 @@ def _task_entry(task: RunTask, started: float, **outcome) -> dict:
     }
 
 
-def run_metrics(task: RunTask) -> dict:
+def run_metrics(task: RunTask, observe=None) -> dict:
     """Simulate one task (no files) and judge it: plain data (status, fall time, metrics, verdict,
     signed margin, failed checks, wall time).  An experiment measured on other scenarios' runs
     (``Experiment.evaluate``, remark1) gets the task's seed, accuracy and profile for all of
-    them."""
+    them.  ``observe(result)``, given, adds its plain data as ``headline``."""
     exp = EXPERIMENTS[task.name]
     config = profile_config(task.profile, task.overlay)
     started = time.perf_counter()
@@ -217,7 +219,7 @@ def run_metrics(task: RunTask) -> dict:
         metrics = experiment_metrics(task.name, result.scenario, result)
         status, fell_at = result.status, result.fell_at
     failed = exp.failed_checks(metrics, status, fell_at)
-    return _task_entry(
+    entry = _task_entry(
         task,
         started,
         status=status,
@@ -227,6 +229,9 @@ def run_metrics(task: RunTask) -> dict:
         margin=exp.margin(metrics, status, fell_at, experiment_duration(task.name)),
         failed_checks=failed,
     )
+    if observe is not None and exp.evaluate is None:
+        entry["headline"] = observe(result)
+    return entry
 
 
 def robust_verdict(runs: list[dict], tolerance: dict | None = None) -> dict:

@@ -9,8 +9,13 @@ copied.
 
 from __future__ import annotations
 
+import functools
+import json
+from pathlib import Path
+
+from twmr_drake.analysis.calibration import FIT_SET, NOT_OBSERVATIONS, VALIDATION_SET
 from twmr_drake.analysis.explain import ABLATIONS, NOT_ROBOT_EXPERIMENTS, counts_as_disagreement
-from twmr_drake.analysis.headline import CONTROLLERS, PAPER_PUSH, TASKS
+from twmr_drake.analysis.headline import CONTROLLERS, TASKS
 from twmr_drake.analysis.verdicts import (
     AGREE_AT,
     DISAGREE_AT,
@@ -18,14 +23,131 @@ from twmr_drake.analysis.verdicts import (
     TIGHTER,
     UNRESOLVED,
 )
+from twmr_drake.hardware.system import PROFILE_DIR
 
 __all__ = [
+    "md_cell",
+    "md_row",
+    "md_table",
+    "calibration_facts",
+    "calibration_section",
+    "diagram_section",
     "agrees_cell",
     "verdict_rule",
     "verdict_section",
     "ablation_section",
     "headline_section",
 ]
+
+
+def md_cell(text) -> str:
+    """A markdown table cell: its pipes escaped (``\\|``, so that ``max|x|`` stays one cell) and
+    line breaks turned into spaces."""
+    return " ".join(str(text).split("\n")).replace("|", "\\|")
+
+
+def md_row(cells) -> str:
+    """One markdown table row of ``cells`` (each through :func:`md_cell`)."""
+    return "| " + " | ".join(md_cell(c) for c in cells) + " |"
+
+
+def md_table(header, rows) -> list[str]:
+    """A markdown table: the header row, the delimiter row and one row per item of ``rows``."""
+    return [md_row(header), "|" + "---|" * len(header)] + [md_row(r) for r in rows]
+
+
+#: The shipped calibration of the hardware profile (written by ``twmr-drake calibrate``).
+CALIBRATION_JSON = Path(PROFILE_DIR, "calibration.json")
+
+
+@functools.cache
+def calibration_facts() -> dict:
+    """What report.md says of the hardware profile's calibration, read from the shipped
+    calibration.json: ``parameters`` (the fitted box's names) and ``observations`` (the
+    experiments the search was fitted to)."""
+    data = json.loads(CALIBRATION_JSON.read_text())
+    return {
+        "parameters": [p["name"] for p in data["box"]],
+        "observations": list(data["experiments"]),
+    }
+
+
+def _calibration_sets(names) -> list[tuple[str, list[str], str]]:
+    """(title, experiments, note) of the fit set, the validation set and the rest, in ``names``."""
+    rest = [n for n in names if n not in FIT_SET and n not in VALIDATION_SET]
+    return [
+        ("Fit set", [n for n in FIT_SET if n in names], "fitted: not independent evidence"),
+        ("Validation set", [n for n in VALIDATION_SET if n in names], "held out"),
+        ("In neither set", rest, "neither fitted nor held out"),
+    ]
+
+
+def _neither_reason(name: str) -> str:
+    if name in NOT_ROBOT_EXPERIMENTS:
+        return NOT_ROBOT_EXPERIMENTS[name] + "; not counted"
+    return NOT_OBSERVATIONS.get(name, "not fitted; reported beside the validation")
+
+
+def calibration_section(entries: list[dict], profile: str = "hardware") -> list[str]:
+    """'The hardware verdicts by the calibration's split': the verdicts under ``profile`` as seed
+    fractions, one table each for the fit set, the validation set and the experiments in neither
+    (the split of analysis/calibration.py), with what was fitted against what."""
+    mine = {e["name"]: e for e in entries if e["profile"] == profile}
+    if not mine:
+        return []
+    facts = calibration_facts()
+    lines = [
+        f"## The {profile} verdicts by the calibration's split",
+        "",
+        f"The {profile} profile's free figures were calibrated (twmr_drake/hardware/profiles/"
+        f"calibration.md): **{len(facts['parameters'])} parameters** "
+        f"({', '.join(facts['parameters'])}) **fitted against {len(facts['observations'])} "
+        f"observations** ({', '.join(facts['observations'])}). An agreement in the fit set is "
+        "what the fit was chosen for, so it is not independent evidence for the profile; the "
+        "validation set was held out from the search. Verdicts over seeds as in 'Verdicts over "
+        "seeds' below.",
+        "",
+    ]
+    for title, names, note in _calibration_sets(list(mine)):
+        if not names:
+            continue
+        counted = [n for n in names if n not in NOT_ROBOT_EXPERIMENTS and n != "fig18"]
+        agree = sum(_verdict(mine[n])["agrees"] for n in counted)
+        lines += [f"**{title}** ({note}): {agree} of {len(counted)} agree.", ""]
+        header = ["experiment", f"{profile} verdict", "default seed failed"]
+        if title == "In neither set":
+            header.append("why in neither")
+        rows = []
+        for n in names:
+            e = mine[n]
+            row = [n, agrees_cell(e), "; ".join(e.get("failed_checks") or []) or "—"]
+            if title == "In neither set":
+                row.append(_neither_reason(n))
+            rows.append(row)
+        lines += md_table(header, rows) + [""]
+    return lines
+
+
+def diagram_section(entries: list[dict]) -> list[str]:
+    """'Diagrams': a link per experiment and profile to its Drake diagram's Graphviz source
+    (NAME.dot) and, where Graphviz was installed, its drawing (NAME.svg)."""
+    rows = [e for e in entries if e.get("diagram")]
+    if not rows:
+        return []
+    lines = [
+        "## Diagrams",
+        "",
+        "Each run's Drake diagram (`GetGraphvizString`), as a file beside this report; an SVG "
+        "where Graphviz's `dot` was installed (else render one with `dot -Tsvg NAME.dot`):",
+        "",
+    ]
+    for e in rows:
+        dot = e["diagram"]
+        links = f"[{Path(dot).name}]({dot})"
+        if e.get("diagram_svg"):
+            links += f", [{Path(e['diagram_svg']).name}]({e['diagram_svg']})"
+        lines.append(f"- {e['name']} ({e['profile']}): {links}")
+    return lines + [""]
 
 
 def _verdict(e: dict) -> dict:
@@ -103,11 +225,7 @@ def verdict_section(entries: list[dict], seeds: int) -> list[str]:
             ]
             tol = v.get("tolerance")
             tcell = "—" if tol is None else f"{'✓' if tol['agrees'] else '✗'} {tol['margin']:+.2f}"
-            lines.append(
-                f"| {e['name']} | {e['profile']} | {v['label']} | "
-                + " | ".join(cells)
-                + f" | {tcell} |"
-            )
+            lines.append(md_row([e["name"], e["profile"], v["label"], *cells, tcell]))
         lines += [
             "",
             "✓/✗: the run agrees / disagrees; the number is its margin (the worst check's signed, "
@@ -150,11 +268,7 @@ def ablation_section(entries: list[dict], ran: bool) -> list[str]:
         a = e["ablations"]
         by = {r["ablation"]: r for r in a["rows"]}
         cells = [_ablation_cell(by[name]) if name in by else "—" for name in ABLATIONS]
-        lines.append(
-            f"| {e['name']} | {e['profile']} | {_ablation_cell(a['baseline'])} | "
-            + " | ".join(cells)
-            + " |"
-        )
+        lines.append(md_row([e["name"], e["profile"], _ablation_cell(a["baseline"]), *cells]))
     flips = [(e["name"], e["ablations"]["flips"]) for e in rows]
     lines += [""] + [
         f"- **{n}**: "
@@ -200,7 +314,7 @@ def headline_section(headline: dict | None) -> list[str]:
     lines += [
         "Tasks: "
         + "; ".join(f"**{t}**: {d}" for t, (_, d) in TASKS.items())
-        + f" (the push: {PAPER_PUSH}). Settled: wheel within 2 cm and tilt within 0.01 rad of the "
+        + ". Settled: wheel within 2 cm and tilt within 0.01 rad of the "
         "target for the rest of the run (analysis/compare.py); times are medians over the runs "
         "that settled. Better: fewer runs that fall, then more that settle, then a settling time "
         "(or, none settling, a wheel-error IAE) shorter by more than 10 %.",
@@ -217,9 +331,11 @@ def headline_section(headline: dict | None) -> list[str]:
         for task, cells in tasks.items():
             row = claim["per_task"][task]
             lines.append(
-                f"| {task} | "
-                + " | ".join(_headline_cell(cells[c]) for c in CONTROLLERS)
-                + f" | {row['vs k']} ({row['on vs k']}) | {row['vs 2k']} ({row['on vs 2k']}) |"
+                md_row(
+                    [task]
+                    + [_headline_cell(cells[c]) for c in CONTROLLERS]
+                    + [f"{row['vs k']} ({row['on vs k']})", f"{row['vs 2k']} ({row['on vs 2k']})"]
+                )
             )
         modes = headline.get("modes", {}).get(profile, {})
         if modes:
