@@ -1,11 +1,10 @@
 """The headline claim: task scenarios, cell comparison and the sentence, on synthetic tables."""
 
-import dataclasses
-
 import pytest
 
 from twmr_drake.analysis import headline as H
-from twmr_drake.scenarios import Push
+from twmr_drake.control.registry import controller_config
+from twmr_drake.scenarios import builtin_scenario
 
 
 def cell(runs=1, falls=0, settled=0, settling_time=None, iae_e1=1.0, **extra):
@@ -27,11 +26,17 @@ def test_task_scenarios_use_the_registry_and_the_papers_push():
         for c in H.CONTROLLERS:
             s = H.headline_scenario(task, c)
             assert s.duration > 0
-    push = H.headline_scenario("push", "flc").push
-    if "displacement" in {f.name for f in dataclasses.fields(Push)}:
-        assert push.displacement == 0.15
-    else:
-        assert (push.force, push.duration) == (3.0, 0.1)
+    # the paper's push is Fig. 8's: its scenario with the controller swapped
+    fig8 = builtin_scenario("fig8")
+    for c in H.CONTROLLERS:
+        s = H.headline_scenario("push", c)
+        assert s.push == fig8.push and s.duration == fig8.duration
+        assert s.controller == controller_config(c)
+    assert H.shared_experiments(["fig8", "fig15", "fig16", "fig9"]) == {
+        ("push", "flc"): "fig8",
+        ("reference (3)-(4)", "flc"): "fig15",
+        ("reference (15)", "flc"): "fig16",
+    }
     with pytest.raises(ValueError, match="unknown headline task"):
         H.headline_scenario("slope", "flc")
 
@@ -90,8 +95,10 @@ def test_sentence_when_the_claim_holds():
     claim = H.claim_sentence("p", _table(cell(settled=1, settling_time=1.0)))
     assert claim["holds"] == "yes" and claim["wins"] == ["tilt", "push"]
     assert claim["sentence"].startswith(
-        "p: the claim holds: against k the FLC does better in 2, ties in 0 and does worse in 0 "
-        "of 2 tasks"
+        "p: the claim holds: the FLC does better than k in 2 of 2 and than 2k in 2 of 2 tasks"
+    )
+    assert claim["because"].startswith(
+        "p: against k the FLC does better in 2, ties in 0 and does worse in 0 of 2 tasks"
     )
 
 
@@ -110,8 +117,16 @@ def test_sentence_names_the_task_the_loser_and_the_mechanism():
         "vs 2k": "worse",
         "on vs 2k": "falls",
     }
-    s = claim["sentence"]
-    assert s.startswith("nominal: the claim holds only in part: against k the FLC does better in 1")
+    assert claim["sentence"] == (
+        "nominal: the claim holds only in part: the FLC does better than k in 1 of 2 and than 2k "
+        "in 1 of 2 tasks, its rivals losing through a growing or less damped slow mode (k); it "
+        "does worse against k in tilt (the FLC's membership saturation (its gain below k), a "
+        "growing or less damped slow mode); "
+        "against 2k in tilt (the FLC's membership saturation (its gain below k), the FLC's gain "
+        "falling from 2k toward k away from the origin)."
+    )
+    s = claim["because"]
+    assert s.startswith("nominal: against k the FLC does better in 1")
     assert "membership saturation (theta-dot error beyond m4 = 0.2 in 98 % of the samples" in s
     # k loses the push by falling: its slow mode grows faster than the FLC's
     assert "k losing through a faster-growing slow mode (σ = +0.230 vs +0.170 1/s) (push)" in s
@@ -128,9 +143,9 @@ def test_sentence_when_the_claim_fails_everywhere_and_saturation_is_named():
     claim = H.claim_sentence("hardware", table)
     assert claim["holds"] == "no" and claim["wins"] == []
     assert claim["sentence"].startswith("hardware: the claim does not hold")
-    assert "drive torque saturation before the fall" in claim["sentence"]
-    assert "the wheel at the speed limit before the fall" in claim["sentence"]
-    assert "ties in 1" in claim["sentence"]  # both fall in the push against k
+    assert "drive torque saturation before the fall" in claim["because"]
+    assert "the wheel at the speed limit before the fall" in claim["because"]
+    assert "ties in 1" in claim["because"]  # both fall in the push against k
 
 
 def test_ties_with_the_same_linearization_are_named():
@@ -139,8 +154,8 @@ def test_ties_with_the_same_linearization_are_named():
     modes["linear_k"] = {"sigma": -0.2, "zeta": 0.2}
     claim = H.claim_sentence("p", table, modes)
     assert claim["holds"] == "no"
-    assert "where they tie the FLC is the 2k loop near the origin" in claim["sentence"]
-    assert "the k loop" not in claim["sentence"]
+    assert "where they tie the FLC is the 2k loop near the origin" in claim["because"]
+    assert "the k loop" not in claim["because"]
 
 
 def test_headline_table_aggregates_seed_runs():

@@ -1,5 +1,6 @@
 """``twmr-drake reproduce`` and ``twmr-drake bench`` through ``twmr_drake.cli.app``."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -7,6 +8,8 @@ import pytest
 
 from twmr_drake.analysis.experiments import EXPERIMENTS, judge
 from twmr_drake.cli.app import main
+from twmr_drake.errors import ScenarioError
+from twmr_drake.io.report import reproduce
 from twmr_drake.scenarios import builtin_scenario, load_scenario
 
 ONLY = ["fig7", "fig9", "fig18"]
@@ -128,7 +131,7 @@ def test_report_has_a_row_per_experiment(reproduced):
         assert len(rows) == 1, e["name"]
         cells = [c.strip() for c in rows[0].strip("|").split(" | ")]
         assert cells[-1] == ("yes" if e["agrees"] else "**no**")
-        assert e["paper"] in rows[0]
+        assert e["paper"].replace("|", r"\|") in rows[0]  # its pipes escaped, one cell
         if not e["agrees"]:
             assert f"**{e['name']}**" in text.split("## Disagreements")[1]
     header = [ln for ln in lines if ln.startswith("| experiment |")]
@@ -143,6 +146,8 @@ def test_report_has_a_row_per_experiment(reproduced):
         (["reproduce", "--only", ","], "(none given)"),
         (["reproduce", "--profile", "hardwarez"], "unknown profile hardwarez"),
         (["reproduce", "--bogus"], "unrecognized arguments"),
+        (["reproduce", "--seed", "-1"], "argument --seed: must be >= 0: '-1'"),
+        (["reproduce", "--seed", "1.5"], "argument --seed: not an integer: '1.5'"),
         (["bench", "--only", "fig1"], "unknown experiment(s) fig1"),
         (["bench", "--only", "fig7", "--repeats", "0"], "--repeats must be at least 1"),
         (["bench", "--repeats", "two"], "invalid int value"),
@@ -227,3 +232,34 @@ def test_bench_skips_fig18(capsys):
     code, out, _ = run_cli(["bench", "--only", "fig18", "--repeats", "1", "--json"], capsys)
     assert code == 0
     assert _strict_json(out)["experiments"] == []
+
+
+def test_reproduce_seed_is_the_first_noise_seed_and_the_yaml_records_it(tmp_path, capsys):
+    out = tmp_path / "seeded"
+    argv = ["reproduce", "--out", str(out), "--only", "fig7", "--profile", "hardware"]
+    argv += ["--seed", "7", "--seeds", "2", "--no-mcap", "--no-headline", "--no-explain"]
+    code, _, err = run_cli(argv, capsys)
+    assert code == 0, err
+    assert load_scenario(out / "fig7.yaml").seed == 7
+    assert load_scenario(out / "fig7.yaml") == dataclasses.replace(builtin_scenario("fig7"), seed=7)
+    summary = _strict_json((out / "summary.json").read_text())
+    (e,) = summary["experiments"]
+    assert summary["seed"] == 7 and e["verdict"]["seeds"] == [7, 8]
+    assert [r["seed"] for r in e["seed_runs"]] == [8] and e["tolerance_run"]["seed"] == 7
+    assert summary["headline"] is None and "ablations" not in e
+
+
+def test_reproduce_seed_checked_in_the_library():
+    with pytest.raises(ScenarioError, match="seed: must be a non-negative integer, got -2"):
+        reproduce("unused", seed=-2)
+
+
+def test_bench_reproduce_times_serial_and_parallel_in_one_run(capsys):
+    argv = ["bench", "--reproduce", "--only", "fig18", "--profile", "nominal", "--json"]
+    code, out, err = run_cli(argv + ["--workers", "2"], capsys)
+    assert code == 0, err
+    r = _strict_json(out)["reproduce"]
+    assert r["names"] == ["fig18"] and r["profiles"] == ["nominal"] and r["workers"] == 2
+    assert r["serial_wall_s"] > 0 and r["parallel_wall_s"] > 0
+    assert r["speedup"] == pytest.approx(r["serial_wall_s"] / r["parallel_wall_s"])
+    assert r["same_results"] is True and r["tasks"] > 1

@@ -6,20 +6,20 @@ import numpy as np
 import pytest
 
 from twmr_drake.analysis.explain import ABLATIONS
-from twmr_drake.io.report import reproduce, write_report
+from twmr_drake.analysis.headline import HeadlineRun, observation, run_headline
+from twmr_drake.analysis.verdicts import RunTask, run_metrics
+from twmr_drake.io.report import VOLATILE_KEYS, reproduce, write_report
 from twmr_drake.io.sections import agrees_cell, disagreement_lines
 
 #: fig9 disagrees under the hardware profile (linear k does not fall: calibration.md), so it is
 #: explained on the hardware loop; fig7 and fig13 are short.
 NAMES = ("fig7", "fig9", "fig13")
 PROFILES = ("nominal", "hardware")
-#: What differs from run to run whatever the workers: timings and the worker count itself.
-VOLATILE = {"wall_time_s", "real_time_factor", "workers", "timing"}
 
 
 def _strip(obj):
     if isinstance(obj, dict):
-        return {k: _strip(v) for k, v in obj.items() if k not in VOLATILE}
+        return {k: _strip(v) for k, v in obj.items() if k not in VOLATILE_KEYS}
     if isinstance(obj, list):
         return [_strip(v) for v in obj]
     return obj
@@ -38,7 +38,7 @@ def runs(tmp_path_factory):
             mcap=False,
             seeds=2,
             workers=workers,
-            ablations=True,
+            headline_tasks=("tilt",),
             bar=False,
         )
         out[workers] = (d, summary)
@@ -63,10 +63,8 @@ def test_parallel_results_are_the_serial_ones_bit_for_bit(runs):
             assert (serial_dir / profile / f"{name}.yaml").read_text() == (
                 parallel_dir / profile / f"{name}.yaml"
             ).read_text()
-    # report.md up to the diagrams (whose Graphviz ids are Drake's process-wide system counters)
-    ra = (serial_dir / "report.md").read_text().split("## Diagrams")[0]
-    rb = (parallel_dir / "report.md").read_text().split("## Diagrams")[0]
-    assert ra == rb
+    assert (serial_dir / "report.md").read_text() == (parallel_dir / "report.md").read_text()
+    assert serial["headline"]["table"] == parallel["headline"]["table"]
 
 
 def test_summary_has_fractions_tolerance_and_ablations(runs):
@@ -97,7 +95,7 @@ def test_report_md_has_the_new_sections(runs):
     assert "| experiment | profile | verdict | seed 0 | seed 1 | tol/10 |" in text
     assert "## Ablations: one hardware effect off at a time" in text
     assert "| fig9 | hardware |" in text.split("## Ablations")[1]
-    assert "## The headline claim" in text and "Not run: `twmr-drake reproduce --headline`" in text
+    assert "## The headline claim" in text and "### hardware" in text
 
 
 def test_a_hardware_disagreement_with_the_papers_simulation_is_not_counted():
@@ -140,3 +138,15 @@ def test_report_md_headline_section_from_a_summary(tmp_path):
     assert "| tilt | settles 2.0 s | falls at 3.2 s |" in text
     assert "better (falls) | tie (settling time) |" in text
     assert "nominal: the claim holds only in part — a sentence." in text
+
+
+def test_a_headline_run_taken_from_an_experiment_s_run_is_that_run():
+    """The FLC's headline run along reference (15) is fig16's run (shared_experiments): the
+    observation kept by fig16's metrics-only run is the one its own headline run gives."""
+    seed = 1
+    shared = run_metrics(
+        RunTask("fig16", "hardware", seed, headline=True),
+        observe=lambda result: observation(result, "hardware"),
+    )["headline"]
+    own = run_headline(HeadlineRun("reference (15)", "flc", "hardware", seed))
+    assert {k: own[k] for k in shared} == shared

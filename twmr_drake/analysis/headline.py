@@ -348,7 +348,7 @@ _SHORT = {
     "speed": "the wheel at the speed limit before a fall",
     "membership": "the FLC's membership saturation (its gain below k)",
     "gain": "the FLC's gain falling from 2k toward k away from the origin",
-    "slow": "a faster-growing or less damped slow mode",
+    "slow": "a growing or less damped slow mode",
 }
 
 

@@ -1,11 +1,15 @@
-"""``twmr-drake bench``: real-time factors of the experiment diagrams vs a C++-only reference."""
+"""``twmr-drake bench``: real-time factors of the experiment diagrams vs a C++-only reference.
+
+With ``--reproduce``: the wall time of ``twmr-drake reproduce`` serially and on the worker
+processes, measured in the same run, and whether both give the same results.
+"""
 
 from __future__ import annotations
 
 from twmr_drake.analysis.batch import roa_bench
 from twmr_drake.analysis.bench import run_bench
 from twmr_drake.cli import args as cli
-from twmr_drake.io.report import PAPER_EXPERIMENTS
+from twmr_drake.io.report import PAPER_EXPERIMENTS, bench_reproduce
 from twmr_drake.model.serialize import json_text
 
 __all__ = ["register", "run"]
@@ -41,19 +45,43 @@ def register(subparsers) -> None:
     ):
         help = f"--roa: {what} (default {default})"
         p.add_argument(flag, type=int, default=default, metavar="N", help=help)
-    cli.add_workers(p, 2, "--roa: worker processes of the fast evaluator (default 2)")
+    p.add_argument(
+        "--reproduce",
+        action="store_true",
+        help="measure reproduce's default report (of --only, under --profile; default both "
+        "profiles) with 1 worker and with --workers, one after the other",
+    )
+    cli.add_workers(
+        p,
+        None,
+        "--roa: worker processes of the fast evaluator (default 2); --reproduce: the parallel "
+        "run's (default one per core)",
+        type=cli.int_argument(minimum=1),
+    )
 
 
 def run(args) -> int:
     """Run ``bench`` (or, with ``--roa``, the many-loop evaluator's benchmark)."""
     cli.check_options(args, "repeats", minimum=1)
+    if args.reproduce:
+        out = {
+            "reproduce": bench_reproduce(
+                tuple(args.only or PAPER_EXPERIMENTS),
+                profiles=cli.check_profiles(args.profile or ["nominal", "hardware"]),
+                workers=args.workers,
+                progress=(lambda s: None) if args.json else print,
+            )
+        }
+        if args.json:
+            print(json_text(out, indent=2))
+        return 0
     if args.roa:
-        cli.check_options(args, "samples", "montecarlo_samples", "workers", minimum=1)
+        cli.check_options(args, "samples", "montecarlo_samples", minimum=1)
         out = {
             "roa": roa_bench(
                 samples=args.samples,
                 montecarlo_samples=args.montecarlo_samples,
-                workers=args.workers,
+                workers=2 if args.workers is None else args.workers,
             )
         }
         if args.json:

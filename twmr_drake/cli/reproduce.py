@@ -41,16 +41,24 @@ def register(subparsers) -> None:
         type=cli.int_argument(minimum=1),
     )
     p.add_argument(
-        "--explain",
-        action="store_true",
-        help="also re-run each disagreeing hardware experiment with one effect off at a time "
-        "(dry friction, backlash, speed and current limits) and report which changes the verdict",
+        "--seed",
+        type=cli.int_argument(minimum=0),
+        default=None,
+        metavar="N",
+        help="the first sensor-noise seed of every verdict and of the headline table (default: "
+        "each scenario's own); the files' scenario YAML records it",
     )
     p.add_argument(
-        "--headline",
+        "--no-explain",
         action="store_true",
-        help="also run the headline claim's table: flc, linear_k, linear_2k, lqr in four tasks "
-        "per profile (over the seeds under a noisy profile)",
+        help="skip the one-effect-off re-runs of each disagreeing hardware experiment (dry "
+        "friction, backlash, speed and current limits) that show which effect changes the verdict",
+    )
+    p.add_argument(
+        "--no-headline",
+        action="store_true",
+        help="skip the headline claim's table (flc, linear_k, linear_2k, lqr in four tasks per "
+        "profile, over the seeds under a noisy profile)",
     )
 
 
@@ -65,8 +73,9 @@ def run(args) -> int:
         mcap=not args.no_mcap,
         html=args.html,
         seeds=args.seeds,
+        seed=args.seed,
         workers=args.workers,
-        ablations=args.explain,
-        headline=args.headline,
+        ablations=not args.no_explain,
+        headline=not args.no_headline,
     )
     return 0

@@ -15,6 +15,7 @@ import itertools
 import os
 import shutil
 import subprocess
+import tempfile
 import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, wait
@@ -100,6 +101,7 @@ __all__ = [
     "ModesTask",
     "run_task",
     "run_tasks",
+    "bench_reproduce",
 ]
 
 
@@ -715,6 +717,7 @@ def reproduce(
     workers: int | None = None,
     ablations: bool = True,
     headline: bool = True,
+    headline_tasks=tuple(HEADLINE_TASKS),
     bar: bool = True,
 ) -> dict:
     """Run experiments in each profile; write DIR/NAME.png|npz|yaml, report.md and summary.json.
@@ -728,8 +731,9 @@ def reproduce(
     fig8, fig15 and fig16, are not run twice); with ``ablations``, as soon as a hardware verdict
     is known not to agree, the one-effect-off runs of its default seed
     (:mod:`twmr_drake.analysis.explain`).  ``seed`` (None: each scenario's own) is the first
-    sensor-noise seed of every verdict and of the headline; the files record it.  ``bar`` shows a
-    tqdm progress bar over the tasks.
+    sensor-noise seed of every verdict and of the headline; the files record it.
+    ``headline_tasks`` limits the headline table to those of its tasks.  ``bar`` shows a tqdm
+    progress bar over the tasks.
     """
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
         raise ScenarioError(f"seed: must be a non-negative integer, got {seed!r}")
@@ -747,7 +751,9 @@ def reproduce(
     shared = {}
     if headline:
         shared = {
-            k: n for k, n in shared_experiments(simulated).items() if seeds_of[n] == head_seeds
+            (task, c): n
+            for (task, c), n in shared_experiments(simulated).items()
+            if seeds_of[n] == head_seeds and task in headline_tasks
         }
     observed = set(shared.values())
 
@@ -779,7 +785,7 @@ def reproduce(
     head_tasks, head_modes = [], []
     if headline:
         for profile in profiles:
-            for task in HEADLINE_TASKS:
+            for task in headline_tasks:
                 for c in HEADLINE_CONTROLLERS:
                     for s in head_seeds[: seeds if noisy[profile] else 1]:
                         head_tasks.append(HeadlineRun(task, c, profile, s))
@@ -944,3 +950,71 @@ def reproduce(
         f"process(es), the busiest {t['busiest_worker_cpu_s']:.1f} s)"
     )
     return summary
+
+
+#: What differs between two runs of reproduce whatever the workers (volatile): the timings and the
+#: worker count.
+VOLATILE_KEYS = frozenset({"wall_time_s", "real_time_factor", "workers", "timing"})
+
+
+def _stable(obj):
+    if isinstance(obj, dict):
+        return {k: _stable(v) for k, v in obj.items() if k not in VOLATILE_KEYS}
+    if isinstance(obj, list):
+        return [_stable(v) for v in obj]
+    return obj
+
+
+def bench_reproduce(
+    names=PAPER_EXPERIMENTS,
+    profiles=("nominal", "hardware"),
+    *,
+    workers: int | None = None,
+    seeds: int = DEFAULT_SEEDS,
+    progress: Callable[[str], None] = print,
+) -> dict:
+    """The wall time of :func:`reproduce` (its default report, into temporary directories) run
+    serially (``workers=1``) and on ``workers`` processes (default one per core), in the same
+    process one after the other, and whether the two summaries are the same but for the timings.
+
+    Returns ``serial_wall_s``, ``parallel_wall_s``, ``speedup`` (their ratio), ``workers``,
+    ``tasks``, each run's ``task_cpu_s`` and ``busiest_worker_cpu_s``, and ``same_results``.
+    """
+    workers = os.cpu_count() or 1 if workers is None else int(workers)
+    runs = {}
+    for w in (1, workers):
+        with tempfile.TemporaryDirectory(prefix="twmr-bench-") as tmp:
+            started = time.perf_counter()
+            summary = reproduce(
+                Path(tmp),
+                names=names,
+                profiles=profiles,
+                progress=lambda s: None,
+                seeds=seeds,
+                workers=w,
+                bar=False,
+            )
+            runs[w] = (time.perf_counter() - started, summary)
+        progress(
+            f"reproduce with {w} worker(s): {runs[w][0]:.1f} s wall, "
+            f"{summary['timing']['task_cpu_s']:.1f} s of task CPU ({summary['tasks']} tasks)"
+        )
+    (serial, a), (parallel, b) = runs[1], runs[workers]
+    out = {
+        "names": list(names),
+        "profiles": list(profiles),
+        "workers": workers,
+        "tasks": a["tasks"],
+        "serial_wall_s": serial,
+        "parallel_wall_s": parallel,
+        "speedup": serial / parallel,
+        "serial_task_cpu_s": a["timing"]["task_cpu_s"],
+        "parallel_task_cpu_s": b["timing"]["task_cpu_s"],
+        "parallel_busiest_worker_cpu_s": b["timing"]["busiest_worker_cpu_s"],
+        "same_results": json_text(_stable(a)) == json_text(_stable(b)),
+    }
+    progress(
+        f"reproduce: serial {serial:.1f} s, {workers} workers {parallel:.1f} s wall "
+        f"(speed-up {out['speedup']:.2f}x); the same results: {out['same_results']}"
+    )
+    return out
