@@ -134,7 +134,7 @@ def test_hardware_verdicts_by_the_calibration_split(reproduced):
         [n for n in NAMES if n in VALIDATION_SET],
         [n for n in NAMES if n not in FIT_SET and n not in VALIDATION_SET],
     ]
-    for (header, rows), names in zip(tables, expected):
+    for (_, rows), names in zip(tables, expected):
         assert [r[0] for r in rows] == names
         for r in rows:
             v = by[(r[0], "hardware")].get("verdict")
