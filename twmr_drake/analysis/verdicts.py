@@ -19,6 +19,8 @@ the profile, never a Drake object.
 
 from __future__ import annotations
 
+import copy
+import functools
 import time
 from dataclasses import dataclass
 
@@ -84,10 +86,17 @@ class RunTask:
     headline: bool = False
 
 
+@functools.cache
+def _loaded(profile: str) -> HardwareConfig:
+    """The profile as read once per process (its YAML parse is a few ms, paid once, not per run);
+    callers get a copy (:func:`profile_config`) or only read it."""
+    return load_profile(profile)
+
+
 def profile_config(profile: str, overlay=()) -> HardwareConfig:
     """The profile ``profile`` with ``overlay`` ((path, value) pairs or a mapping) merged over
-    it."""
-    config = load_profile(profile)
+    it (a fresh object: the caller may change it)."""
+    config = copy.deepcopy(_loaded(profile))
     items = dict(overlay.items() if hasattr(overlay, "items") else overlay)
     return apply_overlay(config, items) if items else config
 
@@ -95,7 +104,7 @@ def profile_config(profile: str, overlay=()) -> HardwareConfig:
 def is_noisy(profile: str) -> bool:
     """Whether runs under ``profile`` depend on the sensor-noise seed (its sensing is on and a
     sensor's noise is switched on)."""
-    hw = load_profile(profile)
+    hw = _loaded(profile)
     imu = hw.imu
     return bool(hw.sensing and (imu.accelerometer.noise or imu.gyro.noise))
 
@@ -103,7 +112,7 @@ def is_noisy(profile: str) -> bool:
 def default_accuracy(profile: str) -> float:
     """The integrator accuracy runs under ``profile`` use (its ``integrator_accuracy``, else
     :data:`~twmr_drake.sim.runner.DEFAULT_ACCURACY`)."""
-    return load_profile(profile).integrator_accuracy or DEFAULT_ACCURACY
+    return _loaded(profile).integrator_accuracy or DEFAULT_ACCURACY
 
 
 def seeds_for(default_seed: int, count: int) -> list[int]:
@@ -138,6 +147,7 @@ def verdict_label(passes: int, runs: int) -> str:
     return f"{verdict_class(passes, runs)} ({passes}/{runs})"
 
 
+@functools.cache
 def experiment_duration(name: str) -> float:
     """The simulated time [s] an experiment's margin is normalized by: its scenario's duration, 0
     for one without a scenario of its own (fig18, remark1; their checks do not use it)."""
@@ -148,6 +158,7 @@ def _without_scenario(name: str) -> bool:
     return name == "fig18" or EXPERIMENTS[name].evaluate is not None
 
 
+@functools.cache
 def default_seed(name: str) -> int:
     """The seed of an experiment's default run: its scenario's (0 for one measured on other
     scenarios' runs, whose own seeds are 0)."""
@@ -195,6 +206,12 @@ def _task_entry(task: RunTask, started: float, **outcome) -> dict:
     }
 
 
+@functools.cache
+def _scenario(name: str, profile: str):
+    """The experiment's shipped scenario, read once per process (callers copy it)."""
+    return scenario_for(name, profile)
+
+
 def run_metrics(task: RunTask, observe=None) -> dict:
     """Simulate one task (no files) and judge it: plain data (status, fall time, metrics, verdict,
     signed margin, failed checks, wall time).  An experiment measured on other scenarios' runs
@@ -208,7 +225,7 @@ def run_metrics(task: RunTask, observe=None) -> dict:
             task.profile, seed=task.seed, accuracy=task.accuracy, hardware=config
         )
     else:
-        scenario = scenario_for(task.name, task.profile)
+        scenario = copy.deepcopy(_scenario(task.name, task.profile))
         try:
             result = simulate(scenario, hardware=config, seed=task.seed, accuracy=task.accuracy)
         except ScenarioError as exc:

@@ -621,7 +621,13 @@ def _timed(task) -> tuple:
 
 
 def run_tasks(
-    tasks: list, pool=None, bar=None, cpu: dict | None = None, then=None, workers: int = 2
+    tasks: list,
+    pool=None,
+    bar=None,
+    cpu: dict | None = None,
+    then=None,
+    workers: int = 2,
+    seconds: dict | None = None,
 ) -> dict:
     """{task: result} of ``tasks`` and of the tasks they lead to: on ``pool`` (an executor of
     ``workers`` processes) or, without one, here.
@@ -630,7 +636,8 @@ def run_tasks(
     finished one leads to (e.g. the ablations of a verdict that disagrees), which join the queue
     at once, so no worker waits for a stage to end.  Results are keyed by task, so nothing
     depends on which worker ran what or in which order.  ``bar`` (tqdm) advances per finished
-    task; ``cpu`` ({process id: CPU seconds}) adds up the tasks' CPU time per process.
+    task; ``cpu`` ({process id: CPU seconds}) adds up the tasks' CPU time per process and
+    ``seconds`` ({task: CPU seconds}) keeps each task's.
     """
     results: dict = {}
     cpu = {} if cpu is None else cpu
@@ -646,8 +653,10 @@ def run_tasks(
             bar.refresh()
 
     def done(task, timed):
-        pid, seconds, results[task] = timed
-        cpu[pid] = cpu.get(pid, 0.0) + seconds
+        pid, spent, results[task] = timed
+        cpu[pid] = cpu.get(pid, 0.0) + spent
+        if seconds is not None:
+            seconds[task] = spent
         if bar is not None:
             bar.update()
         if then is not None:
@@ -680,6 +689,30 @@ def _progress_line(e: dict, i: int, n: int) -> str:
         f"[{e['profile']} {i}/{n}] {e['name']}: {e['status']}{fell}, agrees with the paper: "
         f"{label} ({e['wall_time_s']:.1f} s{rtf})"
     )
+
+
+def _kind(task) -> str:
+    """What a task is, for the timing summary: "full nominal", "seed hardware", "headline
+    hardware", "ablation hardware", "modes hardware", ..."""
+    if isinstance(task, FullRun):
+        what = "full"
+    elif isinstance(task, RunTask):
+        what = task.role
+    elif isinstance(task, HeadlineRun):
+        what = "headline"
+    else:
+        what = "modes"
+    return f"{what} {task.profile}"
+
+
+def _cpu_by_kind(spent: dict) -> dict:
+    """{kind: {"tasks": n, "cpu_s": seconds}} of the tasks' CPU times, the costliest first."""
+    out: dict = {}
+    for task, seconds in spent.items():
+        row = out.setdefault(_kind(task), {"tasks": 0, "cpu_s": 0.0})
+        row["tasks"] += 1
+        row["cpu_s"] += seconds
+    return dict(sorted(out.items(), key=lambda kv: -kv[1]["cpu_s"]))
 
 
 def _own_run(e: dict, seed: int) -> dict:
@@ -828,7 +861,8 @@ def reproduce(
         tqdm(total=0, desc="reproduce", unit="run", disable=not bar) as progress_bar,
     ):
         cpu: dict = {}
-        results = run_tasks(first, pool, progress_bar, cpu, then=then, workers=workers)
+        spent: dict = {}
+        results = run_tasks(first, pool, progress_bar, cpu, then, workers, spent)
     entries = [results[t] for t in full]
     # The headline's runs, before the experiments' entries drop what the headline observed.
     head_runs = [results[t] for t in head_tasks]
@@ -940,6 +974,7 @@ def reproduce(
         "task_cpu_s": sum(cpu.values()),
         "busiest_worker_cpu_s": max(cpu.values(), default=0.0),
         "processes": len(cpu),
+        "by_kind": _cpu_by_kind(spent),
     }
     (out / "summary.json").write_text(json_text(summary, indent=2))
     write_report(summary, out / "report.md")
