@@ -113,7 +113,11 @@ def calibration_section(entries: list[dict], profile: str = "hardware") -> list[
             continue
         counted = [n for n in names if n not in NOT_ROBOT_EXPERIMENTS and n != "fig18"]
         agree = sum(_verdict(mine[n])["agrees"] for n in counted)
-        lines += [f"**{title}** ({note}): {agree} of {len(counted)} agree.", ""]
+        left = [n for n in names if n not in counted]
+        count = f"{agree} of {len(counted)} agree" if counted else "none counted"
+        if left:
+            count += f" ({', '.join(left)} not counted)"
+        lines += [f"**{title}** ({note}): {count}.", ""]
         header = ["experiment", f"{profile} verdict", "default seed failed"]
         if title == "In neither set":
             header.append("why in neither")
