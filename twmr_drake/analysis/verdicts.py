@@ -19,6 +19,8 @@ the profile, never a Drake object.
 
 from __future__ import annotations
 
+import copy
+import functools
 import time
 from dataclasses import dataclass
 
@@ -71,7 +73,8 @@ class RunTask:
     """One metrics-only run: experiment ``name`` under ``profile`` (with ``overlay``, a tuple of
     (dotted path, value) pairs, merged over it) at sensor-noise ``seed`` and integrator
     ``accuracy`` (None: the profile's).  ``role`` says what the run is for ("seed", "tolerance",
-    "ablation"), ``label`` names the ablation."""
+    "ablation"), ``label`` names the ablation; with ``headline`` the run also keeps what the
+    headline table observes of it (``reproduce`` runs a headline run that is this run once)."""
 
     name: str
     profile: str
@@ -80,12 +83,20 @@ class RunTask:
     overlay: tuple = ()
     role: str = "seed"
     label: str = ""
+    headline: bool = False
+
+
+@functools.cache
+def _loaded(profile: str) -> HardwareConfig:
+    """The profile as read once per process (its YAML parse is a few ms, paid once, not per run);
+    callers get a copy (:func:`profile_config`) or only read it."""
+    return load_profile(profile)
 
 
 def profile_config(profile: str, overlay=()) -> HardwareConfig:
     """The profile ``profile`` with ``overlay`` ((path, value) pairs or a mapping) merged over
-    it."""
-    config = load_profile(profile)
+    it (a fresh object: the caller may change it)."""
+    config = copy.deepcopy(_loaded(profile))
     items = dict(overlay.items() if hasattr(overlay, "items") else overlay)
     return apply_overlay(config, items) if items else config
 
@@ -93,7 +104,7 @@ def profile_config(profile: str, overlay=()) -> HardwareConfig:
 def is_noisy(profile: str) -> bool:
     """Whether runs under ``profile`` depend on the sensor-noise seed (its sensing is on and a
     sensor's noise is switched on)."""
-    hw = load_profile(profile)
+    hw = _loaded(profile)
     imu = hw.imu
     return bool(hw.sensing and (imu.accelerometer.noise or imu.gyro.noise))
 
@@ -101,7 +112,7 @@ def is_noisy(profile: str) -> bool:
 def default_accuracy(profile: str) -> float:
     """The integrator accuracy runs under ``profile`` use (its ``integrator_accuracy``, else
     :data:`~twmr_drake.sim.runner.DEFAULT_ACCURACY`)."""
-    return load_profile(profile).integrator_accuracy or DEFAULT_ACCURACY
+    return _loaded(profile).integrator_accuracy or DEFAULT_ACCURACY
 
 
 def seeds_for(default_seed: int, count: int) -> list[int]:
@@ -136,6 +147,7 @@ def verdict_label(passes: int, runs: int) -> str:
     return f"{verdict_class(passes, runs)} ({passes}/{runs})"
 
 
+@functools.cache
 def experiment_duration(name: str) -> float:
     """The simulated time [s] an experiment's margin is normalized by: its scenario's duration, 0
     for one without a scenario of its own (fig18, remark1; their checks do not use it)."""
@@ -146,6 +158,7 @@ def _without_scenario(name: str) -> bool:
     return name == "fig18" or EXPERIMENTS[name].evaluate is not None
 
 
+@functools.cache
 def default_seed(name: str) -> int:
     """The seed of an experiment's default run: its scenario's (0 for one measured on other
     scenarios' runs, whose own seeds are 0)."""
@@ -193,11 +206,17 @@ def _task_entry(task: RunTask, started: float, **outcome) -> dict:
     }
 
 
-def run_metrics(task: RunTask) -> dict:
+@functools.cache
+def _scenario(name: str, profile: str):
+    """The experiment's shipped scenario, read once per process (callers copy it)."""
+    return scenario_for(name, profile)
+
+
+def run_metrics(task: RunTask, observe=None) -> dict:
     """Simulate one task (no files) and judge it: plain data (status, fall time, metrics, verdict,
     signed margin, failed checks, wall time).  An experiment measured on other scenarios' runs
     (``Experiment.evaluate``, remark1) gets the task's seed, accuracy and profile for all of
-    them."""
+    them.  ``observe(result)``, given, adds its plain data as ``headline``."""
     exp = EXPERIMENTS[task.name]
     config = profile_config(task.profile, task.overlay)
     started = time.perf_counter()
@@ -206,7 +225,7 @@ def run_metrics(task: RunTask) -> dict:
             task.profile, seed=task.seed, accuracy=task.accuracy, hardware=config
         )
     else:
-        scenario = scenario_for(task.name, task.profile)
+        scenario = copy.deepcopy(_scenario(task.name, task.profile))
         try:
             result = simulate(scenario, hardware=config, seed=task.seed, accuracy=task.accuracy)
         except ScenarioError as exc:
@@ -217,7 +236,7 @@ def run_metrics(task: RunTask) -> dict:
         metrics = experiment_metrics(task.name, result.scenario, result)
         status, fell_at = result.status, result.fell_at
     failed = exp.failed_checks(metrics, status, fell_at)
-    return _task_entry(
+    entry = _task_entry(
         task,
         started,
         status=status,
@@ -227,6 +246,9 @@ def run_metrics(task: RunTask) -> dict:
         margin=exp.margin(metrics, status, fell_at, experiment_duration(task.name)),
         failed_checks=failed,
     )
+    if observe is not None and exp.evaluate is None:
+        entry["headline"] = observe(result)
+    return entry
 
 
 def robust_verdict(runs: list[dict], tolerance: dict | None = None) -> dict:
