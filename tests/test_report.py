@@ -36,6 +36,8 @@ def reproduced(tmp_path_factory):
         progress=lambda s: None,
         mcap=False,
         seeds=2,
+        ablations=True,
+        headline=True,
         headline_tasks=("tilt",),
         bar=False,
     )
@@ -154,7 +156,7 @@ def test_fig7_under_hardware_is_the_papers_simulation_and_not_counted(reproduced
     assert "- **fig7** (hardware)" not in text
 
 
-def test_default_report_has_explanations_and_the_headline(reproduced):
+def test_full_report_has_explanations_and_the_headline(reproduced):
     _, summary, text = reproduced
     fig9 = next(
         e for e in summary["experiments"] if (e["name"], e["profile"]) == ("fig9", "hardware")

@@ -237,7 +237,7 @@ def test_bench_skips_fig18(capsys):
 def test_reproduce_seed_is_the_first_noise_seed_and_the_yaml_records_it(tmp_path, capsys):
     out = tmp_path / "seeded"
     argv = ["reproduce", "--out", str(out), "--only", "fig7", "--profile", "hardware"]
-    argv += ["--seed", "7", "--seeds", "2", "--no-mcap", "--no-headline", "--no-explain"]
+    argv += ["--seed", "7", "--seeds", "2", "--no-mcap"]
     code, _, err = run_cli(argv, capsys)
     assert code == 0, err
     assert load_scenario(out / "fig7.yaml").seed == 7

@@ -38,6 +38,8 @@ def runs(tmp_path_factory):
             mcap=False,
             seeds=2,
             workers=workers,
+            ablations=True,
+            headline=True,
             headline_tasks=("tilt",),
             bar=False,
         )

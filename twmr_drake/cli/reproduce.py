@@ -21,7 +21,11 @@ def register(subparsers) -> None:
     help = "a comma-separated subset"
     p.add_argument("--only", type=cli.experiment_names, default=None, metavar="NAME,...", help=help)
     cli.add_profiles(p)
-    p.add_argument("--no-mcap", action="store_true", help="do not write DIR/NAME.mcap logs")
+    logs = p.add_mutually_exclusive_group()
+    logs.add_argument(
+        "--mcap", action="store_true", help="also write DIR/NAME.mcap logs (Foxglove, Lichtblick)"
+    )
+    logs.add_argument("--no-mcap", action="store_true", help="no MCAP logs (the default)")
     p.add_argument(
         "--html", action="store_true", help="also write DIR/NAME.html Meshcat animations"
     )
@@ -49,16 +53,21 @@ def register(subparsers) -> None:
         "each scenario's own); the files' scenario YAML records it",
     )
     p.add_argument(
-        "--no-explain",
+        "--explain",
         action="store_true",
-        help="skip the one-effect-off re-runs of each disagreeing hardware experiment (dry "
-        "friction, backlash, speed and current limits) that show which effect changes the verdict",
+        help="also re-run each disagreeing hardware experiment with one effect off at a time (dry "
+        "friction, backlash, speed and current limits) and report which changes the verdict",
     )
     p.add_argument(
-        "--no-headline",
+        "--headline",
         action="store_true",
-        help="skip the headline claim's table (flc, linear_k, linear_2k, lqr in four tasks per "
+        help="also run the headline claim's table (flc, linear_k, linear_2k, lqr in four tasks per "
         "profile, over the seeds under a noisy profile)",
+    )
+    p.add_argument(
+        "--full",
+        action="store_true",
+        help="the complete report: --explain and --headline (about twice the work of the default)",
     )
 
 
@@ -70,12 +79,12 @@ def run(args) -> int:
         out,
         names=tuple(args.only or PAPER_EXPERIMENTS),
         profiles=profiles,
-        mcap=not args.no_mcap,
+        mcap=args.mcap,
         html=args.html,
         seeds=args.seeds,
         seed=args.seed,
         workers=args.workers,
-        ablations=not args.no_explain,
-        headline=not args.no_headline,
+        ablations=args.explain or args.full,
+        headline=args.headline or args.full,
     )
     return 0

@@ -253,8 +253,8 @@ def ablation_section(entries: list[dict], ran: bool) -> list[str]:
     rows = [e for e in entries if e.get("ablations")]
     if not ran:
         return lines + [
-            "Not run: `twmr-drake reproduce --explain` re-runs each disagreeing hardware "
-            "experiment's default seed with one effect switched off at a time "
+            "Not run: `twmr-drake reproduce --explain` (or `--full`) re-runs each disagreeing "
+            "hardware experiment's default seed with one effect switched off at a time "
             f"({', '.join(ABLATIONS)}) and shows which one changes the verdict.",
             "",
         ]
@@ -310,7 +310,7 @@ def headline_section(headline: dict | None) -> list[str]:
     lines = ["## The headline claim: the FLC does better than linear k and 2k", ""]
     if not headline:
         return lines + [
-            "Not run: `twmr-drake reproduce --headline` runs "
+            "Not run: `twmr-drake reproduce --headline` (or `--full`) runs "
             f"{', '.join(CONTROLLERS)} in {len(TASKS)} tasks ({', '.join(TASKS)}) per profile, "
             "over the seeds under a noisy profile, and says whether the claim holds.",
             "",
