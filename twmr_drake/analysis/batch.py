@@ -88,6 +88,7 @@ from pydrake.systems.analysis import MonteCarloSimulation
 
 from twmr_drake.analysis.pool import spawn_pool
 from twmr_drake.control.registry import CONTROLLER_NAMES, controller_config
+from twmr_drake.hardware.drivetrain import MotorConfig, motor_torque
 from twmr_drake.model import dynamics
 from twmr_drake.model.params import ResistanceModel, TwmrParams
 from twmr_drake.scenarios import (
@@ -110,6 +111,7 @@ __all__ = [
     "FELL",
     "DEFAULT_SUBSTEPS",
     "TRAJECTORY_TOLERANCE",
+    "STIFF_STEP_RATE",
     "SettleCriteria",
     "BatchResult",
     "BatchLoop",
@@ -134,6 +136,13 @@ DEFAULT_SUBSTEPS = 2
 #: Stated agreement with the Drake diagram (RK3, accuracy 1e-6): max |Δ| of any state component
 #: [m, m/s, rad, rad/s] at the sample instants over a 10 s trajectory that does not fall.
 TRAJECTORY_TOLERANCE = 1e-3
+
+#: h·λ of the RK4 steps on a period where the motor's voltage limit binds (λ the rate of the
+#: back-EMF mode, :class:`BatchLoop`).  Measured against the Drake diagram (RK3 at 1e-6) on six
+#: LQR runs of 5 s from [±0.5 m, ±0.3 m/s, ±0.4 rad, ±1 rad/s], the paper's plant with the voltage
+#: limit: largest state difference 0.037 at h·λ = 2, 4.2e-3 at 1, 1.1e-3 at 0.5, 5.3e-4 at 0.25
+#: (each step doubling the cost of those periods; the outcomes agreed at every value).
+STIFF_STEP_RATE = 1.0
 
 #: Parameter fields that may vary per sample (all TwmrParams fields but the reflected rotor inertia,
 #: whose truth test in TwmrParams.a/b/c needs a scalar).
@@ -212,6 +221,9 @@ class BatchResult:
     torque : ndarray (K+1, N) or None
         The command applied on [t_k, t_{k+1}) [N·m] (as ``SimulationResult.torque``; NaN after a
         fall).
+    max_abs_rate : ndarray or None
+        max_k |ẋ/r − θ̇| over the upright samples [rad/s]: the relative wheel rate the motor turns
+        at (times N).
     """
 
     outcome: np.ndarray
@@ -227,6 +239,7 @@ class BatchResult:
     t: np.ndarray | None = None
     states: np.ndarray | None = None
     torque: np.ndarray | None = None
+    max_abs_rate: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.outcome)
@@ -264,6 +277,9 @@ class BatchResult:
             t=first.t,
             states=np.concatenate([p.states for p in parts], axis=1) if rec else None,
             torque=np.concatenate([p.torque for p in parts], axis=1) if rec else None,
+            max_abs_rate=None
+            if first.max_abs_rate is None
+            else np.concatenate([p.max_abs_rate for p in parts]),
         )
 
 
@@ -476,11 +492,28 @@ class BatchLoop:
         RK4 steps per controller period (default :data:`DEFAULT_SUBSTEPS`).
     criteria : SettleCriteria
         The settling rule.
+    motor : MotorConfig, optional
+        The driver and motor between the held command and the plant, as the Drake diagram's drive
+        train applies them without backlash and current lag (``hardware/drivetrain.py``): the
+        command clipped into :func:`~twmr_drake.hardware.drivetrain.torque_envelope` at the present
+        relative wheel rate ψ̇ = ẋ/r − θ̇ (current limit, and the back-EMF voltage limit when
+        ``limit_voltage``), evaluated at every RK4 stage (the diagram's continuous law); the plant
+        carries the reflected rotor inertia ``motor.reflected_inertia`` (as
+        :func:`~twmr_drake.hardware.system.resolve_plant_config` gives it).  On the voltage-limited
+        part the torque falls by ``motor.back_emf_damping`` (39.8 N·m·s/rad) per rad/s, a mode with
+        a time constant of about 0.25 ms without the rotor inertia, far below the RK4 step: a
+        sample whose period touches that part (|ψ̇| above 95 % of the corner rate, driven in the
+        direction of motion) is integrated again over that period with :attr:`stiff_substeps`
+        steps (h·λ ≤ :data:`STIFF_STEP_RATE`, λ the mode's largest rate over the tilts up to the
+        fall angle: 42 steps per period for the paper's plant, 8 with the rotor inertia).  A motor
+        with a current loop (``current_time_constant`` > 0) is refused (ValueError): that lag is
+        modelled in the Drake diagram only.
 
     Raises
     ------
     ValueError
-        For a time-varying reference or a duration that is not a whole number of periods.
+        For a time-varying reference, a duration that is not a whole number of periods, or a motor
+        with a current loop.
     """
 
     def __init__(
@@ -489,6 +522,7 @@ class BatchLoop:
         *,
         substeps: int = DEFAULT_SUBSTEPS,
         criteria: SettleCriteria = SettleCriteria(),
+        motor: MotorConfig | None = None,
     ):
 
         scenario = validate_scenario(scenario)
@@ -526,6 +560,34 @@ class BatchLoop:
         dr, rr = scenario.plant.drive_resistance, scenario.plant.rolling_resistance
         self.drive_resistance = None if dr.is_zero else dr
         self.rolling_resistance = None if rr.is_zero else rr
+        self.motor = None
+        self.corner_rate = math.inf  # |ψ̇| below which the torque bounds do not depend on ψ̇
+        self.stiff_substeps = self.substeps
+        if motor is not None:
+            self._set_motor(motor)
+
+    def _set_motor(self, motor: MotorConfig) -> None:
+        if not isinstance(motor, MotorConfig):
+            raise ValueError(f"BatchLoop: motor must be a MotorConfig, got {motor!r}")
+        motor = motor.validate()
+        if motor.current_time_constant > 0:
+            raise ValueError(
+                "BatchLoop: motor.current_time_constant must be 0 (the current loop is modelled "
+                f"in the Drake diagram only), got {motor.current_time_constant!r}"
+            )
+        self.motor = motor
+        self.params = self.params.replace(reflected_rotor_inertia=motor.reflected_inertia)
+        if not motor.limit_voltage:
+            return
+        lim = motor.torque_limit
+        damping = motor.back_emf_damping  # N·m·s/rad at the wheel shaft
+        self.corner_rate = 0.0 if lim is None else max(0.0, (motor.stall_torque - lim) / damping)
+        # λ = damping · ∂ψ̈/∂τ, largest over the tilts the loop can visit (|θ| ≤ fall angle).
+        theta = np.linspace(-1.0, 1.0, 201) * math.radians(self.scenario.fall_angle_deg)
+        g1, g2 = dynamics.input_gains(self.params, theta, self.slope)
+        rate = damping * float(np.max(np.abs(g1 / self.params.wheel_radius - g2)))
+        steps = int(math.ceil(self.period * rate / STIFF_STEP_RATE))
+        self.stiff_substeps = max(self.substeps, steps)
 
     # ------------------------------------------------------------------ the controller, vectorized
     def command(self, states: np.ndarray) -> np.ndarray:
@@ -535,6 +597,69 @@ class BatchLoop:
         u = self.controller.command(X.T, self.reference[:, None])
         return np.broadcast_to(np.asarray(u, dtype=float), (len(X),)).copy()
 
+    def plant_torque(self, command, velocity, angular_velocity, wheel_radius=None):
+        """The torque the plant receives [N·m] for the held ``command`` at the relative wheel rate
+        ẋ/r − θ̇: the command itself without a motor, else
+        :func:`~twmr_drake.hardware.drivetrain.motor_torque` (no current lag: the command clipped
+        into the envelope).  Arrays broadcast."""
+        if self.motor is None:
+            return command
+        r = self.params.wheel_radius if wheel_radius is None else wheel_radius
+        return motor_torque(self.motor, command, 0.0, velocity / r - angular_velocity, 0.0)
+
+    # ------------------------------------------------------------------ one period
+    def _period(self, k, state, applied, P, D, scale, nsub):
+        """Integrate [t_k, t_{k+1}) with RK4, ``nsub`` steps.
+
+        Returns (state, fell mask, fall time [s], state at the fall, stiff mask): ``stiff`` marks
+        the samples whose stages reached the rate-dependent part of the motor's envelope.
+        """
+        x, v, th, w = state
+        T = self.period
+        h = T / nsub
+        rules = self.rules
+        slope, R = self.slope, self.rolling_resistance
+        r = P.wheel_radius
+        motor = self.motor
+        envelope = motor is not None and motor.limit_voltage
+        c_stiff = 0.95 * self.corner_rate
+        n = len(x)
+        fallen = np.zeros(n, dtype=bool)
+        fell_t = np.full(n, np.nan)
+        fell_state = np.full((n, 4), np.nan)
+        stiff = np.zeros(n, dtype=bool)
+
+        def acc(v_, th_, w_, F_):
+            rate = v_ / r - w_
+            if envelope:
+                stiff[:] |= (rate * applied > 0.0) & (np.abs(rate) > c_stiff)
+            tau = applied if motor is None else motor_torque(motor, applied, 0.0, rate, 0.0)
+            return dynamics.accelerations(P, v_, th_, w_, tau, F_, slope, D, R)
+
+        for j in range(nsub):
+            t0 = k * T + j * h
+            F = rules.push_force(t0 + 0.5 * h)
+            if scale is not None:
+                F = F * scale
+            a1, b1 = acc(v, th, w, F)
+            v2, th2, w2 = v + 0.5 * h * a1, th + 0.5 * h * w, w + 0.5 * h * b1
+            a2, b2 = acc(v2, th2, w2, F)
+            v3, th3, w3 = v + 0.5 * h * a2, th + 0.5 * h * w2, w + 0.5 * h * b2
+            a3, b3 = acc(v3, th3, w3, F)
+            v4, th4, w4 = v + h * a3, th + h * w3, w + h * b3
+            a4, b4 = acc(v4, th4, w4, F)
+            h6 = h / 6.0
+            x = x + h6 * (v + 2.0 * v2 + 2.0 * v3 + v4)
+            th = th + h6 * (w + 2.0 * w2 + 2.0 * w3 + w4)
+            v = v + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            w = w + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+            new = rules.fallen(th) & ~fallen
+            if new.any():
+                fell_t[new] = t0 + h
+                fell_state[new] = np.stack([x[new], v[new], th[new], w[new]], axis=1)
+                fallen |= new
+        return (x, v, th, w), fallen, fell_t, fell_state, stiff
+
     # ------------------------------------------------------------------ simulation
     def simulate(
         self,
@@ -542,6 +667,7 @@ class BatchLoop:
         *,
         params: Mapping[str, np.ndarray] | None = None,
         drive_resistance: Mapping[str, np.ndarray] | None = None,
+        push_scale=None,
         record: bool = False,
     ) -> BatchResult:
         """Run the loop from N initial states for the scenario's duration.
@@ -556,6 +682,8 @@ class BatchLoop:
         drive_resistance : mapping, optional
             Per-sample ``viscous`` [N·m·s/rad] and/or ``coulomb`` [N·m] of τ_r,m (regularization:
             the scenario's); replaces the scenario's drive resistance.
+        push_scale : array_like (N,), optional
+            Per-sample factor on the scenario's push force (e.g. a range of impulses in one call).
         record : bool
             Keep the sampled trajectories (``t``, ``states``, ``torque``); memory (K+1)·N·5 floats.
 
@@ -576,17 +704,23 @@ class BatchLoop:
         n = len(X0)
         if n == 0:
             raise ValueError("initial_states: no samples given")
+        scale = None
+        if push_scale is not None:
+            scale = np.asarray(push_scale, dtype=float).reshape(-1)
+            if scale.shape != (n,) or not np.all(np.isfinite(scale)):
+                raise ValueError(
+                    f"push_scale must be {n} finite numbers (one per sample), got shape "
+                    f"{scale.shape}"
+                )
+            scale = scale.copy()
         P = _array_params(self.params, params, n) if params else self.params
         D = (
             _array_resistance(self.drive_resistance, drive_resistance, n)
             if drive_resistance
             else self.drive_resistance
         )
-        R = self.rolling_resistance
-        slope = self.slope
         K = self.n_periods
         T = self.period
-        h = T / self.substeps
         rules = self.rules
         crit = self.criteria
         ref = self.reference
@@ -597,6 +731,7 @@ class BatchLoop:
         settling = np.full(n, np.nan)
         final = np.full((n, 4), np.nan)
         umax = np.zeros(n)
+        rate_max = np.zeros(n)
         last_out = np.full(n, -1, dtype=np.int64)  # last sample index outside the band
         t_rec = states_rec = torque_rec = None
         if record:
@@ -609,14 +744,13 @@ class BatchLoop:
         pending = np.full(n, rules.initial_held)  # the command kept for the next sample (delay)
         x_tol, th_tol = crit.position_tolerance, crit.angle_tolerance
         x_t, th_r = self.x_target, ref[2]
-
-        def acc(v_, th_, w_, u_, f_, P_, D_):
-            return dynamics.accelerations(P_, v_, th_, w_, u_, f_, slope, D_, R)
+        stiff_n = self.stiff_substeps
 
         for k in range(K + 1):
             # ---- sample t_k: band bookkeeping, command
             outside = (np.abs(x - x_t) > x_tol) | (np.abs(th - th_r) > th_tol)
             last_out[idx[outside]] = k
+            rate_max[idx] = np.maximum(rate_max[idx], np.abs(v / P.wheel_radius - w))
             applied, pending = rules.hold(pending, self.command(np.stack([x, v, th, w], axis=1)))
             if record:
                 states_rec[k, idx] = np.stack([x, v, th, w], axis=1)
@@ -625,33 +759,35 @@ class BatchLoop:
                 break
             umax[idx] = np.maximum(umax[idx], np.abs(applied))
             # ---- integrate [t_k, t_{k+1}) with the held command
-            fallen = np.zeros(len(idx), dtype=bool)
-            for j in range(self.substeps):
-                t0 = k * T + j * h
-                F = rules.push_force(t0 + 0.5 * h)
-                a1, b1 = acc(v, th, w, applied, F, P, D)
-                v2, th2, w2 = v + 0.5 * h * a1, th + 0.5 * h * w, w + 0.5 * h * b1
-                a2, b2 = acc(v2, th2, w2, applied, F, P, D)
-                v3, th3, w3 = v + 0.5 * h * a2, th + 0.5 * h * w2, w + 0.5 * h * b2
-                a3, b3 = acc(v3, th3, w3, applied, F, P, D)
-                v4, th4, w4 = v + h * a3, th + h * w3, w + h * b3
-                a4, b4 = acc(v4, th4, w4, applied, F, P, D)
-                h6 = h / 6.0
-                x = x + h6 * (v + 2.0 * v2 + 2.0 * v3 + v4)
-                th = th + h6 * (w + 2.0 * w2 + 2.0 * w3 + w4)
-                v = v + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-                w = w + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-                new = rules.fallen(th) & ~fallen
-                if new.any():
-                    gi = idx[new]
-                    fell_at[gi] = t0 + h
-                    final[gi] = np.stack([x[new], v[new], th[new], w[new]], axis=1)
-                    outcome[gi] = FELL
-                    fallen |= new
+            start = (x, v, th, w)
+            (x, v, th, w), fallen, ft, fs, stiff = self._period(
+                k, start, applied, P, D, scale, self.substeps
+            )
+            if stiff.any() and stiff_n > self.substeps:
+                # again, with the short steps the voltage-limited mode needs (class docstring)
+                sub = np.flatnonzero(stiff)
+                redo = self._period(
+                    k,
+                    tuple(a[sub] for a in start),
+                    applied[sub],
+                    _take_params(P, sub) if params else P,
+                    D.take(sub) if drive_resistance else D,
+                    None if scale is None else scale[sub],
+                    stiff_n,
+                )
+                for a, b in zip((x, v, th, w), redo[0], strict=True):
+                    a[sub] = b
+                fallen[sub], ft[sub], fs[sub] = redo[1], redo[2], redo[3]
             if fallen.any():  # drop the fallen samples from the batch
+                gi = idx[fallen]
+                fell_at[gi] = ft[fallen]
+                final[gi] = fs[fallen]
+                outcome[gi] = FELL
                 keep = ~fallen
                 idx = idx[keep]
                 x, v, th, w, pending = x[keep], v[keep], th[keep], w[keep], pending[keep]
+                if scale is not None:
+                    scale = scale[keep]
                 if params:
                     P = _take_params(P, keep)
                 if drive_resistance:
@@ -680,6 +816,7 @@ class BatchLoop:
             t=t_rec,
             states=states_rec,
             torque=torque_rec,
+            max_abs_rate=rate_max,
         )
 
 
@@ -778,16 +915,23 @@ def _worker_run(
     substeps: int = DEFAULT_SUBSTEPS,
     criteria: SettleCriteria = SettleCriteria(),
     record: bool = False,
+    motor: MotorConfig | None = None,
+    push_scale=None,
 ) -> BatchResult:
     """Worker-process entry: rebuild the loop from YAML text (cached per process), run one chunk."""
-    key = (scenario_yaml, substeps, dataclasses.astuple(criteria))
+    motor_key = None if motor is None else dataclasses.astuple(motor)
+    key = (scenario_yaml, substeps, dataclasses.astuple(criteria), motor_key)
     loop = _WORKER_LOOPS.get(key)
     if loop is None:
-        loop = BatchLoop(load_scenario_text(scenario_yaml), substeps=substeps, criteria=criteria)
+        loop = BatchLoop(
+            load_scenario_text(scenario_yaml), substeps=substeps, criteria=criteria, motor=motor
+        )
         if len(_WORKER_LOOPS) > 32:
             _WORKER_LOOPS.clear()
         _WORKER_LOOPS[key] = loop
-    return loop.simulate(states, params=params, drive_resistance=drive, record=record)
+    return loop.simulate(
+        states, params=params, drive_resistance=drive, push_scale=push_scale, record=record
+    )
 
 
 def _slice_mapping(m, sl):
@@ -845,12 +989,14 @@ class BatchPool:
         *,
         params=None,
         drive_resistance=None,
+        push_scale=None,
         chunk: int | None = None,
         **loop_options,
     ) -> BatchResult:
         """As :meth:`BatchLoop.simulate`, split into ``chunk``-sized pieces over the workers.
 
-        ``loop_options``: ``substeps``, ``criteria`` and ``record``, as for :func:`batch_simulate`.
+        ``loop_options``: ``substeps``, ``criteria``, ``motor`` and ``record``, as for
+        :func:`batch_simulate`.
 
         Results are in input order; they equal a one-process call up to rounding (~1e-12: numpy's
         matrix product in the fuzzy law may sum in a different order for a different array length).
@@ -873,6 +1019,7 @@ class BatchPool:
                     X[sl],
                     _slice_mapping(params, sl),
                     _slice_mapping(drive_resistance, sl),
+                    push_scale=None if push_scale is None else np.asarray(push_scale)[sl],
                     **loop_options,
                 )
             )
@@ -900,6 +1047,8 @@ def batch_simulate(
     workers: int = 1,
     chunk: int = 8192,
     pool: BatchPool | None = None,
+    motor: MotorConfig | None = None,
+    push_scale=None,
 ) -> BatchResult:
     """Evaluate a scenario's closed loop from many initial states (see :class:`BatchLoop`).
 
@@ -922,6 +1071,10 @@ def batch_simulate(
         Samples per array pass.
     pool : BatchPool, optional
         Worker processes to use (not closed here).
+    motor : MotorConfig, optional
+        The driver's limits between command and plant (:class:`BatchLoop`).
+    push_scale : array_like (N,), optional
+        Per-sample factor on the scenario's push force (:meth:`BatchLoop.simulate`).
 
     Returns
     -------
@@ -935,11 +1088,13 @@ def batch_simulate(
                 X,
                 params=params,
                 drive_resistance=drive_resistance,
+                push_scale=push_scale,
                 substeps=int(substeps),
                 criteria=criteria,
                 record=record,
+                motor=motor,
             )
-    loop = BatchLoop(scenario, substeps=substeps, criteria=criteria)
+    loop = BatchLoop(scenario, substeps=substeps, criteria=criteria, motor=motor)
     start = time.perf_counter()
     parts = []
     for s0 in range(0, max(1, len(X)), chunk):
@@ -949,6 +1104,7 @@ def batch_simulate(
                 X[sl],
                 params=_slice_mapping(params, sl),
                 drive_resistance=_slice_mapping(drive_resistance, sl),
+                push_scale=None if push_scale is None else np.asarray(push_scale)[sl],
                 record=record,
             )
         )

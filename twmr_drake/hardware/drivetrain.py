@@ -154,6 +154,7 @@ error-controlled integrator resolve the ±ε band every time the wheel reverses.
 import math
 from dataclasses import dataclass
 
+import numpy as np
 import pydrake.math as pm
 from pydrake.symbolic import Expression, MakeVectorVariable
 from pydrake.systems.primitives import SymbolicVectorSystem
@@ -296,11 +297,13 @@ def _check(name, value, *, owner="MotorConfig", positive=False):
 
 # ------------------------------------------------------------------------- driver and motor
 def _clip(x, lower, upper):
-    """min(max(x, lower), upper) for lower ≤ upper: Python comparisons on floats, Drake's own
-    min/max nodes otherwise (each argument then appears once in the expression tree, where
+    """min(max(x, lower), upper) for lower ≤ upper: Python comparisons on floats, numpy's on float
+    arrays, Drake's own min/max nodes otherwise (each argument then appears once in the expression tree, where
     ``scalar.clip``'s if-then-else repeats it)."""
     if isinstance(x, float) and isinstance(lower, float) and isinstance(upper, float):
         return lower if x < lower else (upper if x > upper else x)
+    if scalar.is_array(x):  # float arrays (the batch evaluator): elementwise
+        return np.minimum(np.maximum(x, lower), upper)
     return pm.min(pm.max(x, lower), upper)
 
 
