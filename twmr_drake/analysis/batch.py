@@ -141,8 +141,10 @@ TRAJECTORY_TOLERANCE = 1e-3
 #: back-EMF mode, :class:`BatchLoop`).  Measured against the Drake diagram (RK3 at 1e-6) on six
 #: LQR runs of 5 s from [±0.5 m, ±0.3 m/s, ±0.4 rad, ±1 rad/s], the paper's plant with the voltage
 #: limit: largest state difference 0.037 at h·λ = 2, 4.2e-3 at 1, 1.1e-3 at 0.5, 5.3e-4 at 0.25
-#: (each step doubling the cost of those periods; the outcomes agreed at every value).
-STIFF_STEP_RATE = 1.0
+#: (each halving doubling the cost of those periods; the outcomes agreed at every value).  2 is
+#: RK4's stability bound with a margin: the fastest that agrees on outcomes, which is what the
+#: searches of ``analysis/synthesis.py`` count.
+STIFF_STEP_RATE = 2.0
 
 #: Parameter fields that may vary per sample (all TwmrParams fields but the reflected rotor inertia,
 #: whose truth test in TwmrParams.a/b/c needs a scalar).
@@ -505,7 +507,7 @@ class BatchLoop:
         sample whose period touches that part (|ψ̇| above 95 % of the corner rate, driven in the
         direction of motion) is integrated again over that period with :attr:`stiff_substeps`
         steps (h·λ ≤ :data:`STIFF_STEP_RATE`, λ the mode's largest rate over the tilts up to the
-        fall angle: 42 steps per period for the paper's plant, 8 with the rotor inertia).  A motor
+        fall angle: 21 steps per period for the paper's plant, 4 with the rotor inertia).  A motor
         with a current loop (``current_time_constant`` > 0) is refused (ValueError): that lag is
         modelled in the Drake diagram only.
 

@@ -25,6 +25,7 @@ from twmr_drake.cli import (
     roa_map,
     sensitivity,
     sweep,
+    synthesize,
 )
 from twmr_drake.cli.args import CliError, Parser
 from twmr_drake.errors import TwmrError
@@ -43,6 +44,7 @@ _COMMAND_MODULES = (
     sweep,
     calibrate,
     sensitivity,
+    synthesize,
 )
 
 

@@ -35,6 +35,8 @@ class Fuzzy:
         default_factory=lambda: list(PAPER_RANGES)
     )  # m_j [m, m/s, rad, rad/s]
     output_parameters: list[float] | None = None  # n_1..n_8 [N·m]; set to override the gains
+    #: τ_1..τ_16 [N·m] of Table I, all 16 free (no skew symmetry); set to override the two above.
+    rule_outputs: list[float] | None = None
 
 
 @dataclass

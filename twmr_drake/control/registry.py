@@ -14,9 +14,23 @@ smc      the coupled sliding-mode controller of refs. [12]–[13], reconstructed
 flc_lqr  the fuzzy controller matched to the LQR gains instead (region-of-attraction certificates
          only; not among the compared controllers)
 ======== =====================================================================================
+
+Synthesized controllers (:data:`SYNTHESIZED_CONTROLLER_NAMES`): fuzzy controllers of the paper's
+structure whose rule outputs and ranges were found by ``twmr-drake synthesize``
+(:mod:`twmr_drake.analysis.synthesis`); their parameters are package data,
+``control/synthesized/<name>.yaml`` (a ``!Fuzzy`` config's fields, with a comment naming the
+command that produced them):
+
+============= ================================================================================
+flc_synth_roa the winner of the default region-of-attraction search (explicit n_1..n_8, m_1..m_4)
+============= ================================================================================
+
+They are not in :data:`ALL_CONTROLLER_NAMES` (the certificates there assume vertex-matched
+outputs); :data:`NAMED_CONTROLLER_NAMES` lists every name :func:`controller_config` accepts.
 """
 
 from collections.abc import Callable
+from importlib import resources
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem
@@ -30,10 +44,14 @@ from twmr_drake.control.pdc import design_pdc
 from twmr_drake.control.rulebase import FuzzyRuleBase
 from twmr_drake.model.paper import DOUBLE_GAINS, EXPERIMENTAL_GAINS
 from twmr_drake.model.params import TwmrParams
+from twmr_drake.model.typed_yaml import load_typed
 
 __all__ = [
     "CONTROLLER_NAMES",
     "ALL_CONTROLLER_NAMES",
+    "SYNTHESIZED_CONTROLLER_NAMES",
+    "NAMED_CONTROLLER_NAMES",
+    "synthesized_config",
     "controller_config",
     "build_controller",
     "fuzzy_rule_base",
@@ -43,6 +61,21 @@ __all__ = [
 CONTROLLER_NAMES = ("lqr", "linear_k", "linear_2k", "flc", "ftpc", "smc")
 #: Every named controller: the compared ones, then the variants (``flc_lqr``).
 ALL_CONTROLLER_NAMES = CONTROLLER_NAMES + ("flc_lqr",)
+#: Fuzzy controllers found by ``twmr-drake synthesize``, shipped as package data.
+SYNTHESIZED_CONTROLLER_NAMES = ("flc_synth_roa",)
+#: Every name :func:`controller_config` accepts.
+NAMED_CONTROLLER_NAMES = ALL_CONTROLLER_NAMES + SYNTHESIZED_CONTROLLER_NAMES
+
+
+def synthesized_config(name: str) -> Fuzzy:
+    """The ``!Fuzzy`` config of a synthesized controller, read from ``synthesized/<name>.yaml``."""
+    if name not in SYNTHESIZED_CONTROLLER_NAMES:
+        raise ValueError(
+            f"unknown synthesized controller {name!r}; known: "
+            f"{', '.join(SYNTHESIZED_CONTROLLER_NAMES)}"
+        )
+    text = resources.files(__package__).joinpath("synthesized", f"{name}.yaml").read_text()
+    return load_typed(Fuzzy, what="synthesized controller", text=text)
 
 _CONFIGS: dict[str, Callable[[TwmrParams | None], object]] = {
     "lqr": lambda params: Linear(gains=None),
@@ -52,7 +85,7 @@ _CONFIGS: dict[str, Callable[[TwmrParams | None], object]] = {
     "ftpc": lambda params: Ftpc(),
     "smc": lambda params: Smc(),
     "flc_lqr": lambda params: Fuzzy(gains=design_lqr(params).K.tolist()),
-}
+} | {name: (lambda params, name=name: synthesized_config(name)) for name in SYNTHESIZED_CONTROLLER_NAMES}
 
 
 def controller_config(name: str, *, params: TwmrParams | None = None):
@@ -63,14 +96,18 @@ def controller_config(name: str, *, params: TwmrParams | None = None):
     scenario's plant and slope).
     """
     if name not in _CONFIGS:
-        raise ValueError(f"unknown controller {name!r}; known: {', '.join(ALL_CONTROLLER_NAMES)}")
+        raise ValueError(
+            f"unknown controller {name!r}; known: {', '.join(NAMED_CONTROLLER_NAMES)}"
+        )
     return _CONFIGS[name](params)
 
 
 def fuzzy_rule_base(config: Fuzzy) -> FuzzyRuleBase:
-    """The rule base of a ``!Fuzzy`` config: its output parameters if set, else matched to its
-    gains."""
+    """The rule base of a ``!Fuzzy`` config: its 16 rule outputs if set, else its output
+    parameters if set, else matched to its gains."""
     ranges = np.asarray(config.ranges, dtype=float)
+    if config.rule_outputs is not None:
+        return FuzzyRuleBase.from_rule_outputs(np.asarray(config.rule_outputs, float), ranges)
     if config.output_parameters is not None:
         return FuzzyRuleBase(np.asarray(config.output_parameters, dtype=float), ranges)
     return FuzzyRuleBase.from_gains(config.gains, config.ranges)

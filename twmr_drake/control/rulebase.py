@@ -392,24 +392,42 @@ class FuzzyRuleBase:
     """Validated rule base: n_1..n_8 [N·m] and ranges m [m, m/s, rad, rad/s].
 
     The arrays are stored read-only; ``rule_torques`` (16,) is precomputed, so :meth:`torque` only
-    validates the error vector's shape before evaluating (6).
+    validates the error vector's shape before evaluating (6).  A rule base with 16 free rule
+    outputs (:meth:`from_rule_outputs`: τ_1..τ_16 of Table I, without the skew symmetry) passes
+    ``output_parameters=None`` and ``rule_torques``; its ``output_parameters`` are then n_i = τ_i
+    when the outputs happen to be skew-symmetric (τ_{17-i} = -τ_i), else None.
     """
 
-    output_parameters: np.ndarray
+    output_parameters: np.ndarray | None
     ranges: np.ndarray
-    rule_torques: np.ndarray = field(init=False, repr=False)
+    rule_torques: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self):
-        n = _validate_parameters(self.output_parameters).copy()
         m = _validate_ranges(self.ranges).copy()
-        tau = rule_outputs(n)
+        if self.output_parameters is None:
+            if self.rule_torques is None:
+                raise ValueError("FuzzyRuleBase: give output_parameters (8) or rule_torques (16)")
+            tau = _float_vector(self.rule_torques, 2 * N_PARAMETERS, "rule_outputs").copy()
+            half = tau[:N_PARAMETERS]
+            n = half.copy() if np.all(tau[N_PARAMETERS:] == -half[::-1]) else None
+        else:
+            if self.rule_torques is not None:
+                raise ValueError("FuzzyRuleBase: give output_parameters or rule_torques, not both")
+            n = _validate_parameters(self.output_parameters).copy()
+            tau = rule_outputs(n)
         for arr in (n, m, tau):
-            arr.setflags(write=False)
+            if arr is not None:
+                arr.setflags(write=False)
         object.__setattr__(self, "output_parameters", n)
         object.__setattr__(self, "ranges", m)
         object.__setattr__(self, "rule_torques", tau)
         object.__setattr__(self, "_tau", tuple(float(v) for v in tau))
         object.__setattr__(self, "_m", tuple(float(v) for v in m))
+
+    @classmethod
+    def from_rule_outputs(cls, torques, ranges) -> FuzzyRuleBase:
+        """Rule base with the 16 rule outputs τ_1..τ_16 [N·m] of Table I given directly."""
+        return cls(None, ranges, torques)
 
     @classmethod
     def from_gains(cls, gains, ranges) -> FuzzyRuleBase:
@@ -465,4 +483,7 @@ class FuzzyRuleBase:
 
     def equivalent_gains(self, errors_along_axis, axis):
         """k_j(e) along ``axis`` (0-based); see :func:`equivalent_gains`."""
-        return equivalent_gains(errors_along_axis, axis, self.output_parameters, self.ranges)
+        axis = _validate_axis(axis)
+        e = np.asarray(errors_along_axis, dtype=float)
+        k = _equivalent_gains(e, axis, self.rule_torques, self.ranges)
+        return float(k) if k.ndim == 0 else k

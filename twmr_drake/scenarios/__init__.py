@@ -247,6 +247,12 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> Scenario:
                 "controller.output_parameters must be 8 finite numbers, got "
                 f"{c.output_parameters!r}",
             )
+        if c.rule_outputs is not None:
+            _require(
+                _numbers(c.rule_outputs, 16),
+                w,
+                f"controller.rule_outputs must be 16 finite numbers, got {c.rule_outputs!r}",
+            )
     elif isinstance(c, Ftpc):
         for name in ("position_range", "velocity_range", "max_lean"):
             _require(

@@ -1,0 +1,611 @@
+"""Synthesis of the T–S fuzzy controller's free parameters (issue 14): a seeded, resumable search.
+
+The structure stays the paper's (S/Z memberships (5), product AND, the weighted average (6),
+Table I); searched are the numbers:
+
+* ``rules="symmetric"`` (default): the output parameters n_1..n_8 under the skew symmetry
+  τ_{17−i} = −τ_i (:attr:`~twmr_drake.control.configs.Fuzzy.output_parameters`), each in
+  [−:data:`OUTPUT_BOUND`, :data:`OUTPUT_BOUND`] N·m, and the ranges m_1..m_4, log-uniform in
+  [:data:`RANGE_FACTORS`] × the paper's (:data:`~twmr_drake.model.paper.PAPER_RANGES`): 12 numbers;
+* ``rules="all16"``: the 16 rule outputs τ_1..τ_16 free (:attr:`Fuzzy.rule_outputs`) and the
+  ranges: 20 numbers.
+
+The first two trials are the starting points: the vertex rule (Section IV-B) of the paper's k
+(:data:`~twmr_drake.model.paper.EXPERIMENTAL_GAINS`, the controller ``flc``) and of the LQR gains
+(``flc_lqr``), both with the paper's ranges.  The optimizer is optuna's TPE sampler (multivariate,
+seeded with ``seed``); every trial is stored in an optuna journal file in the output directory, so
+a second call with the same directory continues to the budget (the trials already run are kept;
+the sampler's own random state is not, so a resumed search draws other trials than an uninterrupted
+one from then on).
+
+The loop the objectives measure (:data:`SEARCH_PROFILES`, :func:`search_motor`): the paper's
+nominal plant in its sampled-data loop (100 Hz zero-order hold, ideal sensing) with the command
+saturated at the hardware profile's current limit (17.85 N·m at the wheel) and, under the default
+``envelope``, the driver's back-EMF voltage limit as well
+(:func:`~twmr_drake.hardware.drivetrain.torque_envelope`: the torque falls to zero at the no-load
+wheel rate 4.375 rad/s, 0.35 m/s), all evaluated by the batch evaluator
+(:class:`~twmr_drake.analysis.batch.BatchLoop` with ``motor``).  :func:`search_hardware` is the
+same condition as a Drake hardware profile (actuation on, sensing off, no backlash, no current
+lag), for re-simulation in the diagram.
+
+Objectives
+----------
+``roa`` (maximize)
+    The fraction of :func:`roa_states` (``n_states`` states uniform in the box
+    :data:`ROA_BOX_HALF_WIDTHS`, seeded) from which the loop settles within :data:`DURATION`
+    (the batch evaluator's band: 2 cm, 0.01 rad over the final second).
+``push`` (maximize)
+    The largest impulse [N·s] of a 0.1 s push at t = 1 s, from rest at the origin, that the loop
+    recovers from (settles) for both push directions, by a 16-ary bisection: each round evaluates
+    16 impulses of the bracket and both signs in one batch (:data:`PUSH_ROUNDS` rounds over
+    [0, :data:`PUSH_MAX_IMPULSE`]).
+``tracking`` (minimize)
+    The time [s] after which the wheel stays within 2 cm of x_d under fig16's modified reference
+    (15) (x_d = 1.5 m), with no backward motion (x never more than 1 cm below its running maximum).
+    The batch evaluator runs constant references only, so this objective is one Drake diagram run
+    (:func:`~twmr_drake.sim.runner.simulate` under :func:`search_hardware`) per trial.  A run that
+    falls, moves backwards or never settles scores :data:`TRACKING_PENALTY`.
+
+Constraints: the torque limit holds by construction (the command is saturated at it and clipped
+into the envelope); a state counts as recovered only if its largest applied command is within the
+limit and, under ``torque_limit`` (no voltage envelope to bound the motor speed), its relative
+wheel rate |ẋ/r − θ̇| stayed at or below the motor's no-load rate while upright (rejection: the
+state counts as not recovered).  Under ``envelope`` and ``rotor`` the envelope itself bounds the
+speed.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import dataclasses
+import io
+import json
+import math
+import os
+import tempfile
+import time
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import optuna
+from pydrake.common.yaml import yaml_dump_typed
+from tqdm.auto import tqdm
+
+from twmr_drake.analysis.batch import (
+    SETTLED,
+    BatchLoop,
+    BatchPool,
+    regulation_scenario,
+    sample_box,
+)
+from twmr_drake.control.configs import Fuzzy, Linear
+from twmr_drake.control.design import design_lqr
+from twmr_drake.control.rulebase import output_parameters, rule_outputs
+from twmr_drake.errors import OutputError, SweepConfigError
+from twmr_drake.hardware.drivetrain import GearboxConfig, MotorConfig
+from twmr_drake.hardware.system import HardwareConfig, load_profile
+from twmr_drake.model.paper import EXPERIMENTAL_GAINS, PAPER_RANGES
+from twmr_drake.model.params import TwmrParams
+from twmr_drake.scenarios import Push, dump_scenario, load_scenario, validate_scenario
+from twmr_drake.sim.runner import simulate
+
+__all__ = [
+    "OBJECTIVES",
+    "SEARCH_PROFILES",
+    "RULE_MODES",
+    "ROA_BOX_HALF_WIDTHS",
+    "DEFAULT_BUDGET",
+    "DEFAULT_STATES",
+    "search_motor",
+    "search_hardware",
+    "search_scenario",
+    "roa_states",
+    "starting_points",
+    "config_from_params",
+    "evaluate",
+    "synthesize",
+    "controller_yaml",
+]
+
+#: The objectives and the direction optuna optimizes them in.
+OBJECTIVES = {"roa": "maximize", "push": "maximize", "tracking": "minimize"}
+#: The loops a search can measure (module docstring).
+SEARCH_PROFILES = ("envelope", "torque_limit", "rotor")
+#: What is searched: n_1..n_8 with the skew symmetry, or all 16 rule outputs.
+RULE_MODES = ("symmetric", "all16")
+#: Half-widths of the box of initial states [x m, ẋ m/s, θ rad, θ̇ rad/s] of the roa objective,
+#: centred on the upright origin.  Chosen so that the LQR loop under the ``envelope`` profile
+#: settles from 50–90 % of it (74 % of the default 256 states, seed 0; summary.json records it).
+ROA_BOX_HALF_WIDTHS = (0.5, 0.3, 0.4, 1.0)
+#: Simulated time of each regulation run [s].
+DURATION = 8.0
+#: Default number of search states (roa).
+DEFAULT_STATES = 256
+#: Default number of trials per objective (the roa default fits 15 min on 2 cores: README).
+DEFAULT_BUDGET = {"roa": 60, "push": 60, "tracking": 30}
+#: |n_i| (or |τ_i|) ≤ this [N·m]: beyond about three times the 17.85 N·m limit a rule output only
+#: saturates.
+OUTPUT_BOUND = 60.0
+#: The ranges m_j are searched log-uniformly in these multiples of the paper's.
+RANGE_FACTORS = (0.2, 5.0)
+#: The push objective: force of the reference pulse [N] (impulse = scale · force · duration).
+PUSH_FORCE = 10.0
+PUSH_DURATION = 0.1  # [s]
+PUSH_START = 1.0  # [s]
+PUSH_RUN = 6.0  # [s] simulated (the push's recovery must settle by then)
+PUSH_MAX_IMPULSE = 10.0  # [N·s], the top of the bisection's range
+PUSH_ROUNDS = 3
+PUSH_POINTS = 16
+#: The tracking objective's score when the run falls, moves backwards or never reaches x_d [s].
+TRACKING_PENALTY = 100.0
+TRACKING_SCENARIO = "fig16"
+TRACKING_BAND = 0.02  # [m]
+BACKWARD_TOLERANCE = 0.01  # [m]
+
+_JOURNAL = "study.journal"
+
+
+# --------------------------------------------------------------------------------- the loop
+def _check_choice(name: str, value, options) -> None:
+    if value not in options:
+        raise SweepConfigError(f"{name} must be one of {', '.join(options)}, got {value!r}")
+
+
+def search_motor(profile: str = "envelope") -> MotorConfig:
+    """The driver and motor of a search profile: the hardware profile's motor figures with no
+    current lag; the voltage limit on except under ``torque_limit``; the rotor inertia reflected
+    only under ``rotor``."""
+    _check_choice("profile", profile, SEARCH_PROFILES)
+    motor = copy.deepcopy(load_profile("hardware").motor)
+    return dataclasses.replace(
+        motor,
+        limit_current=True,
+        current_time_constant=0.0,
+        limit_voltage=profile != "torque_limit",
+        reflect_rotor_inertia=profile == "rotor",
+    )
+
+
+def search_hardware(profile: str = "envelope") -> HardwareConfig:
+    """The search profile as a Drake hardware profile (actuation: the motor of
+    :func:`search_motor`; no sensing, backlash, friction or current lag)."""
+    return HardwareConfig(
+        actuation=True, motor=search_motor(profile), gearbox=GearboxConfig(backlash=False)
+    ).validate()
+
+
+def search_scenario(
+    config, *, profile: str = "envelope", duration: float = DURATION, push: Push | None = None
+):
+    """A regulation scenario (x_r = 0, flat) with controller ``config`` and the profile's torque
+    limit."""
+    motor = search_motor(profile)
+    s = regulation_scenario(
+        "flc", duration=duration, torque_limit=motor.torque_limit, push=push, name="synthesis"
+    )
+    return validate_scenario(dataclasses.replace(s, controller=copy.deepcopy(config)))
+
+
+def roa_states(n_states: int = DEFAULT_STATES, seed: int = 0) -> np.ndarray:
+    """The search states (n, 4) [m, m/s, rad, rad/s]: uniform in :data:`ROA_BOX_HALF_WIDTHS`,
+    from ``numpy.random.default_rng(seed)``."""
+    hw = np.asarray(ROA_BOX_HALF_WIDTHS, dtype=float)
+    return sample_box(int(n_states), -hw, hw, np.random.default_rng(seed))
+
+
+# ------------------------------------------------------------------------------- parameters
+def _range_names():
+    return [f"m{j + 1}" for j in range(4)]
+
+
+def _output_names(rules: str):
+    return [f"n{i + 1}" for i in range(8)] if rules == "symmetric" else [
+        f"tau{i + 1}" for i in range(16)
+    ]
+
+
+def config_from_params(params: dict, rules: str = "symmetric") -> Fuzzy:
+    """The ``!Fuzzy`` config of one trial's parameters (``n1``.. or ``tau1``.., ``m1``..``m4``)."""
+    _check_choice("rules", rules, RULE_MODES)
+    outputs = [float(params[k]) for k in _output_names(rules)]
+    ranges = [float(params[k]) for k in _range_names()]
+    if rules == "symmetric":
+        return Fuzzy(ranges=ranges, output_parameters=outputs)
+    return Fuzzy(ranges=ranges, rule_outputs=outputs)
+
+
+def _lqr_gains() -> list[float]:
+    """The LQR gains of the paper's plant (Section V-A), flat ground."""
+    return design_lqr(TwmrParams()).K.tolist()
+
+
+def starting_points(rules: str = "symmetric") -> dict[str, dict]:
+    """{name: trial parameters}: the vertex rule of the paper's k (``flc``) and of the LQR gains
+    (``flc_lqr``), the paper's ranges."""
+    out = {}
+    for name, gains in (("flc", list(EXPERIMENTAL_GAINS)), ("flc_lqr", _lqr_gains())):
+        n = output_parameters(gains, PAPER_RANGES)
+        values = n if rules == "symmetric" else rule_outputs(n)
+        p = dict(zip(_output_names(rules), (float(v) for v in values), strict=True))
+        p.update(dict(zip(_range_names(), (float(v) for v in PAPER_RANGES), strict=True)))
+        out[name] = p
+    return out
+
+
+def _suggest(trial, rules: str) -> dict:
+    p = {k: trial.suggest_float(k, -OUTPUT_BOUND, OUTPUT_BOUND) for k in _output_names(rules)}
+    lo, hi = RANGE_FACTORS
+    for k, m in zip(_range_names(), PAPER_RANGES, strict=True):
+        p[k] = trial.suggest_float(k, lo * m, hi * m, log=True)
+    return p
+
+
+# ------------------------------------------------------------------------------- objectives
+class _Evaluator:
+    """The objective of one search (its loop, states and worker pool)."""
+
+    def __init__(self, objective, profile, states, workers):
+        self.objective = objective
+        self.profile = profile
+        self.motor = search_motor(profile)
+        self.states = states
+        self.pool = BatchPool(workers) if workers > 1 and objective == "roa" else None
+        self.loops = 0  # trajectories simulated
+        self.sim_time = 0.0  # wall time inside the simulations [s]
+
+    def close(self):
+        if self.pool is not None:
+            self.pool.close()
+
+    def _batch(self, scenario, states, push_scale=None):
+        t0 = time.perf_counter()
+        if self.pool is not None:
+            r = self.pool.simulate(scenario, states, motor=self.motor, push_scale=push_scale)
+        else:
+            r = BatchLoop(scenario, motor=self.motor).simulate(states, push_scale=push_scale)
+        self.sim_time += time.perf_counter() - t0
+        self.loops += len(states)
+        return r
+
+    def _recovered(self, r) -> np.ndarray:
+        ok = (r.outcome == SETTLED) & (r.max_abs_torque <= self.motor.torque_limit + 1e-9)
+        if not self.motor.limit_voltage:
+            ok &= r.max_abs_rate <= self.motor.no_load_wheel_rate
+        return ok
+
+    def roa(self, config) -> dict:
+        r = self._batch(search_scenario(config, profile=self.profile), self.states)
+        ok = self._recovered(r)
+        return {"score": float(np.mean(ok)), "recovered": int(ok.sum()), "counts": r.counts()}
+
+    def push(self, config) -> dict:
+        push = Push(start=PUSH_START, force=PUSH_FORCE, duration=PUSH_DURATION)
+        s = search_scenario(config, profile=self.profile, push=push, duration=PUSH_RUN)
+        unit = PUSH_FORCE * PUSH_DURATION  # N·s per unit scale
+        lo, hi = 0.0, PUSH_MAX_IMPULSE
+        best = 0.0
+        for _ in range(PUSH_ROUNDS):
+            grid = np.linspace(lo, hi, PUSH_POINTS + 1)[1:]
+            scales = np.concatenate([grid, -grid]) / unit
+            r = self._batch(s, np.zeros((len(scales), 4)), push_scale=scales)
+            ok = self._recovered(r)
+            both = ok[: len(grid)] & ok[len(grid) :]
+            bad = np.flatnonzero(~both)
+            if bad.size == 0:
+                best = float(grid[-1])
+                break
+            j = int(bad[0])  # the first impulse not recovered from
+            if j > 0:
+                best = float(grid[j - 1])
+            lo, hi = (grid[j - 1] if j > 0 else lo), grid[j]
+        return {"score": best}
+
+    def tracking(self, config) -> dict:
+        s = load_scenario_named(TRACKING_SCENARIO)
+        motor = self.motor
+        s = dataclasses.replace(s, controller=copy.deepcopy(config), torque_limit=motor.torque_limit)
+        t0 = time.perf_counter()
+        r = simulate(validate_scenario(s), hardware=search_hardware(self.profile))
+        self.sim_time += time.perf_counter() - t0
+        self.loops += 1
+        x = r.state[:, 0]
+        x_d = s.reference.setpoint
+        backward = float(np.max(np.maximum.accumulate(x) - x)) if len(x) else 0.0
+        out = {"backward_motion": backward, "status": r.status}
+        inside = np.abs(x - x_d) <= TRACKING_BAND
+        if r.status == "fell" or backward > BACKWARD_TOLERANCE or not len(x) or not inside[-1]:
+            return {"score": TRACKING_PENALTY, **out}
+        outside = np.flatnonzero(~inside)
+        k = 0 if outside.size == 0 else int(outside[-1]) + 1
+        return {"score": float(r.t[k]), **out}
+
+    def __call__(self, config) -> dict:
+        return getattr(self, self.objective)(config)
+
+
+def load_scenario_named(name: str):
+    """A built-in scenario by name (the tracking objective's fig16)."""
+    return load_scenario(resources.files("twmr_drake.scenarios").joinpath(f"{name}.yaml"))
+
+
+def evaluate(
+    config,
+    objective: str = "roa",
+    *,
+    profile: str = "envelope",
+    states=None,
+    n_states: int = DEFAULT_STATES,
+    states_seed: int = 0,
+    workers: int = 1,
+) -> dict:
+    """One controller config's objective (module docstring): {"score", ...}.
+
+    ``config`` is any controller config (``!Fuzzy``, ``!Linear`` …); ``states`` (n, 4) replaces
+    :func:`roa_states` (``n_states``, ``states_seed``) for ``roa``.
+    """
+    _check_choice("objective", objective, tuple(OBJECTIVES))
+    X = roa_states(n_states, states_seed) if states is None else np.asarray(states, float)
+    ev = _Evaluator(objective, profile, X, workers)
+    try:
+        return ev(config)
+    finally:
+        ev.close()
+
+
+# ------------------------------------------------------------------------------------ files
+def _write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` via a temporary file in the same directory and os.replace."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def controller_yaml(config: Fuzzy, comment: str = "") -> str:
+    """A ``!Fuzzy`` config's fields as YAML (the format of ``control/synthesized/*.yaml``), with
+    ``comment`` lines on top; ``gains`` is left out when the outputs are explicit."""
+    text = yaml_dump_typed(config)
+    if config.output_parameters is not None or config.rule_outputs is not None:
+        text = "".join(line for line in text.splitlines(True) if not line.startswith("gains:"))
+    head = "".join(f"# {line}\n" if line else "#\n" for line in comment.splitlines())
+    return head + text
+
+
+def _trial_rows(study, rules):
+    names = _output_names(rules) + _range_names()
+    rows = []
+    for t in study.trials:
+        rows.append(
+            {
+                "number": t.number,
+                "state": t.state.name,
+                "score": t.value,
+                "start": t.user_attrs.get("start"),
+                "wall_s": t.user_attrs.get("wall_s"),
+                **{k: t.params.get(k) for k in names},
+            }
+        )
+    return rows
+
+
+def _write_history(out: Path, rows) -> None:
+    buf = io.StringIO()
+    if rows:
+        w = csv.DictWriter(buf, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    _write_atomic(out / "trials.csv", buf.getvalue())
+    _write_atomic(out / "trials.json", json.dumps(rows, indent=1) + "\n")
+
+
+# ----------------------------------------------------------------------------------- search
+def _storage(out: Path | None):
+    if out is None:
+        return None
+    from optuna.storages.journal import JournalFileBackend
+
+    # optuna.storages.journal is a submodule that optuna does not import on its own
+    return optuna.storages.JournalStorage(JournalFileBackend(str(out / _JOURNAL)))
+
+
+def synthesize(
+    objective: str = "roa",
+    *,
+    profile: str = "envelope",
+    budget: int | None = None,
+    seed: int = 0,
+    n_states: int = DEFAULT_STATES,
+    states_seed: int = 0,
+    rules: str = "symmetric",
+    out=None,
+    workers: int = 1,
+    progress: bool = True,
+) -> dict:
+    """Search the FLC's free parameters for ``objective`` (module docstring).
+
+    Parameters
+    ----------
+    objective : {"roa", "push", "tracking"}
+    profile : {"envelope", "torque_limit", "rotor"}
+        The loop measured (:func:`search_motor`).
+    budget : int, optional
+        Number of trials in all (default :data:`DEFAULT_BUDGET`); with ``out`` holding a study of
+        the same settings, only the missing trials run.
+    seed : int
+        The TPE sampler's seed.
+    n_states, states_seed : int
+        The roa objective's states (:func:`roa_states`).
+    rules : {"symmetric", "all16"}
+    out : path, optional
+        Directory for the journal (resume), trials.csv / trials.json (every trial, rewritten after
+        each) and the winner's files (written by the caller, e.g. ``twmr-drake synthesize``).
+    workers : int
+        Processes for the roa objective's batches (:class:`~twmr_drake.analysis.batch.BatchPool`).
+    progress : bool
+        A tqdm progress bar over the trials (stderr).
+
+    Returns
+    -------
+    dict
+        ``objective``, ``direction``, ``profile``, ``rules``, ``budget``, ``seed``, ``n_states``,
+        ``states_seed``, ``box`` (half-widths), ``duration``, ``trials`` (count), ``new_trials``,
+        ``winner`` (the ``!Fuzzy`` config), ``winner_params``, ``winner_trial``, ``winner_score``,
+        ``baselines`` ({name: score} of ``flc``, ``flc_lqr`` and ``lqr`` on the same objective and
+        states), ``wall_time_s``, ``simulation_wall_s``, ``loops`` and ``loops_per_s`` (trajectories
+        simulated per wall second inside the simulations, this call only), ``rows`` (the trial
+        history).
+    """
+    _check_choice("objective", objective, tuple(OBJECTIVES))
+    _check_choice("profile", profile, SEARCH_PROFILES)
+    _check_choice("rules", rules, RULE_MODES)
+    budget = DEFAULT_BUDGET[objective] if budget is None else int(budget)
+    for name, value, low in (("budget", budget, 1), ("n_states", n_states, 1)):
+        if not isinstance(value, (int, np.integer)) or value < low:
+            raise SweepConfigError(f"{name} must be an integer >= {low}, got {value!r}")
+    for name, value in (("seed", seed), ("states_seed", states_seed)):
+        if not isinstance(value, (int, np.integer)) or value < 0:
+            raise SweepConfigError(f"{name} must be a non-negative integer, got {value!r}")
+    start = time.perf_counter()
+    settings = {
+        "objective": objective,
+        "profile": profile,
+        "rules": rules,
+        "seed": int(seed),
+        "n_states": int(n_states),
+        "states_seed": int(states_seed),
+        "box": list(ROA_BOX_HALF_WIDTHS),
+        "duration": DURATION,
+    }
+    out = None if out is None else Path(out)
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study(
+        study_name="synthesize",
+        storage=_storage(out),
+        direction=OBJECTIVES[objective],
+        sampler=optuna.samplers.TPESampler(seed=int(seed), multivariate=True),
+        load_if_exists=True,
+    )
+    stored = study.user_attrs.get("settings")
+    if stored is None:
+        for k, v in settings.items():
+            study.set_user_attr(k, v)
+        study.set_user_attr("settings", settings)
+        for p in starting_points(rules).values():
+            study.enqueue_trial(p)
+    elif stored != settings:
+        differ = ", ".join(k for k in settings if stored.get(k) != settings[k])
+        raise OutputError(
+            f"{out}: holds a search with other settings ({differ}); use another --out directory"
+        )
+    done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    remaining = max(0, budget - len(done))
+    ev = _Evaluator(objective, profile, roa_states(n_states, states_seed), workers)
+    bar = tqdm(total=budget, initial=len(done), desc=f"synthesize {objective}", disable=not progress)
+
+    def run_trial(trial):
+        t0 = time.perf_counter()
+        config = config_from_params(_suggest(trial, rules), rules)
+        res = ev(config)
+        trial.set_user_attr("wall_s", time.perf_counter() - t0)
+        for k, v in res.items():
+            if k != "score":
+                trial.set_user_attr(k, v)
+        return res["score"]
+
+    def after(study_, trial):
+        bar.update(1)
+        if study_.best_trials:
+            bar.set_postfix(best=f"{study_.best_value:.4g}")
+        if out is not None:
+            _write_history(out, _trial_rows(study_, rules))
+
+    try:
+        if remaining:
+            study.optimize(run_trial, n_trials=remaining, callbacks=[after], catch=())
+        baselines = {}
+        for name, config in (
+            ("flc", Fuzzy()),
+            ("flc_lqr", Fuzzy(gains=_lqr_gains())),
+            ("lqr", Linear(gains=None)),
+        ):
+            baselines[name] = ev(config)["score"]
+    finally:
+        bar.close()
+        ev.close()
+    complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    sign = -1.0 if OBJECTIVES[objective] == "maximize" else 1.0
+    best = min(complete, key=lambda t: (sign * t.value, t.number))
+    rows = _trial_rows(study, rules)
+    if out is not None:
+        _write_history(out, rows)
+    sim = ev.sim_time
+    return {
+        **settings,
+        "direction": OBJECTIVES[objective],
+        "budget": budget,
+        "trials": len(complete),
+        "new_trials": remaining,
+        "winner": config_from_params(best.params, rules),
+        "winner_params": dict(best.params),
+        "winner_trial": best.number,
+        "winner_score": float(best.value),
+        "baselines": baselines,
+        "wall_time_s": time.perf_counter() - start,
+        "simulation_wall_s": sim,
+        "loops": ev.loops,
+        "loops_per_s": ev.loops / sim if sim > 0 else math.nan,
+        "rows": rows,
+    }
+
+
+def winner_scenario_yaml(result: dict) -> str:
+    """The winner as a scenario (regulation under the search's torque limit) loadable by
+    :func:`twmr_drake.scenarios.load_scenario`, its controller the ``!Fuzzy`` winner."""
+    s = search_scenario(result["winner"], profile=result["profile"])
+    s = dataclasses.replace(
+        s,
+        name=f"flc_synth_{result['objective']}",
+        description=f"FLC found by twmr-drake synthesize --objective {result['objective']}",
+    )
+    return dump_scenario(s)
+
+
+def summary_dict(result: dict, *, command: str = "") -> dict:
+    """The JSON-ready summary of a :func:`synthesize` result (everything but the trial rows)."""
+    skip = {"rows", "winner"}
+    out = {k: v for k, v in result.items() if k not in skip}
+    out["winner"] = dataclasses.asdict(result["winner"])
+    out["command"] = command
+    return out
+
+
+def write_summary(summary: dict, out) -> None:
+    """Write ``summary.json`` in ``out`` (atomically)."""
+    _write_atomic(Path(out) / "summary.json", json.dumps(summary, indent=1) + "\n")
+
+
+def write_outputs(result: dict, out, *, command: str = "") -> dict:
+    """Write the winner (``winner.yaml``: a scenario, ``controller.yaml``: the ``!Fuzzy`` fields)
+    and ``summary.json`` in ``out``; returns the summary."""
+    out = Path(out)
+    summary = summary_dict(result, command=command)
+    comment = (
+        f"Produced by: {command}\n"
+        f"{result['objective']} = {result['winner_score']:.6g} (trial {result['winner_trial']} of "
+        f"{result['trials']}; paper FLC {result['baselines']['flc']:.6g}, LQR "
+        f"{result['baselines']['lqr']:.6g}) under the '{result['profile']}' search profile "
+        "(twmr_drake/analysis/synthesis.py)."
+    )
+    _write_atomic(out / "controller.yaml", controller_yaml(result["winner"], comment))
+    _write_atomic(out / "winner.yaml", winner_scenario_yaml(result))
+    write_summary(summary, out)
+    return summary
