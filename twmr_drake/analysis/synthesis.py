@@ -12,11 +12,13 @@ Table I); searched are the numbers:
 
 The first two trials are the starting points: the vertex rule (Section IV-B) of the paper's k
 (:data:`~twmr_drake.model.paper.EXPERIMENTAL_GAINS`, the controller ``flc``) and of the LQR gains
-(``flc_lqr``), both with the paper's ranges.  The optimizer is optuna's TPE sampler (multivariate,
-seeded with ``seed``); every trial is stored in an optuna journal file in the output directory, so
-a second call with the same directory continues to the budget (the trials already run are kept;
-the sampler's own random state is not, so a resumed search draws other trials than an uninterrupted
-one from then on).
+(``flc_lqr``), both with the paper's ranges.  The optimizer is optuna's CMA-ES sampler (seeded
+with ``seed``, started at the ``flc_lqr`` point with the step :data:`SIGMA0`; the ``cmaes``
+package); ``workers`` trials are asked for at a time and evaluated in parallel processes, whole.
+Every trial is stored in an optuna journal file in the output directory, so a second call with the
+same directory continues to the budget (the trials already run are kept, and CMA-ES restores its
+state from them; the sampler's random state is not stored, so a resumed search may draw other
+trials than an uninterrupted one from then on).
 
 The loop the objectives measure (:data:`SEARCH_PROFILES`, :func:`search_motor`): the paper's
 nominal plant in its sampled-data loop (100 Hz zero-order hold, ideal sensing) with the command
@@ -65,6 +67,7 @@ import math
 import os
 import tempfile
 import time
+import warnings
 from importlib import resources
 from pathlib import Path
 
@@ -73,6 +76,7 @@ import optuna
 from pydrake.common.yaml import yaml_dump_typed
 from tqdm.auto import tqdm
 
+from twmr_drake.analysis.pool import spawn_pool
 from twmr_drake.analysis.batch import (
     SETTLED,
     BatchLoop,
@@ -124,12 +128,15 @@ DURATION = 8.0
 #: Default number of search states (roa).
 DEFAULT_STATES = 256
 #: Default number of trials per objective (the roa default fits 15 min on 2 cores: README).
-DEFAULT_BUDGET = {"roa": 60, "push": 60, "tracking": 30}
+DEFAULT_BUDGET = {"roa": 150, "push": 100, "tracking": 30}
 #: |n_i| (or |τ_i|) ≤ this [N·m]: beyond about three times the 17.85 N·m limit a rule output only
 #: saturates.
 OUTPUT_BOUND = 60.0
 #: The ranges m_j are searched log-uniformly in these multiples of the paper's.
 RANGE_FACTORS = (0.2, 5.0)
+#: CMA-ES's initial step, in the search space normalized to [0, 1] per parameter (optuna): 3.6 N·m
+#: for a rule output, a factor 1.10 for a range.
+SIGMA0 = 0.03
 #: The push objective: force of the reference pulse [N] (impulse = scale · force · duration).
 PUSH_FORCE = 10.0
 PUSH_DURATION = 0.1  # [s]
@@ -251,6 +258,7 @@ class _Evaluator:
         self.profile = profile
         self.motor = search_motor(profile)
         self.states = states
+        # whole trials run in parallel (synthesize); a single evaluate() may split its states
         self.pool = BatchPool(workers) if workers > 1 and objective == "roa" else None
         self.loops = 0  # trajectories simulated
         self.sim_time = 0.0  # wall time inside the simulations [s]
@@ -328,6 +336,23 @@ class _Evaluator:
 def load_scenario_named(name: str):
     """A built-in scenario by name (the tracking objective's fig16)."""
     return load_scenario(resources.files("twmr_drake.scenarios").joinpath(f"{name}.yaml"))
+
+
+_WORKER_EVALUATORS: dict = {}
+
+
+def _evaluate_in_worker(objective, profile, n_states, states_seed, config) -> dict:
+    """Worker-process entry: one config's objective (the evaluator cached per process)."""
+    key = (objective, profile, n_states, states_seed)
+    ev = _WORKER_EVALUATORS.get(key)
+    if ev is None:
+        ev = _WORKER_EVALUATORS[key] = _Evaluator(
+            objective, profile, roa_states(n_states, states_seed), 1
+        )
+    loops, sim, cpu = ev.loops, ev.sim_time, time.process_time()
+    res = ev(config)
+    cpu = time.process_time() - cpu
+    return {**res, "_loops": ev.loops - loops, "_sim_time": ev.sim_time - sim, "_cpu": cpu}
 
 
 def evaluate(
@@ -487,11 +512,20 @@ def synthesize(
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
+    with warnings.catch_warnings():
+        # x0 and sigma0 are deprecated since optuna 4.9 (removed in 6: pyproject pins < 6)
+        warnings.simplefilter("ignore", FutureWarning)
+        sampler = optuna.samplers.CmaEsSampler(
+            x0=starting_points(rules)["flc_lqr"],
+            sigma0=SIGMA0,
+            seed=int(seed),
+            warn_independent_sampling=False,
+        )
     study = optuna.create_study(
         study_name="synthesize",
         storage=_storage(out),
         direction=OBJECTIVES[objective],
-        sampler=optuna.samplers.TPESampler(seed=int(seed), multivariate=True),
+        sampler=sampler,
         load_if_exists=True,
     )
     stored = study.user_attrs.get("settings")
@@ -506,54 +540,69 @@ def synthesize(
         raise OutputError(
             f"{out}: holds a search with other settings ({differ}); use another --out directory"
         )
+    # Trials that a previous, interrupted call asked for but never told are failed (resume).
+    for t in study.trials:
+        if t.state == optuna.trial.TrialState.RUNNING:
+            study.tell(t.number, state=optuna.trial.TrialState.FAIL)
     done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
-    remaining = max(0, budget - len(done))
-    ev = _Evaluator(objective, profile, roa_states(n_states, states_seed), workers)
+    remaining = new_trials = max(0, budget - len(done))
     bar = tqdm(total=budget, initial=len(done), desc=f"synthesize {objective}", disable=not progress)
+    key = (objective, profile, int(n_states), int(states_seed))
+    executor = spawn_pool(workers) if workers > 1 else None
+    stats = {"loops": 0, "sim_time": 0.0, "cpu": 0.0}
 
-    def run_trial(trial):
-        t0 = time.perf_counter()
-        config = config_from_params(_suggest(trial, rules), rules)
-        res = ev(config)
-        trial.set_user_attr("wall_s", time.perf_counter() - t0)
-        for k, v in res.items():
-            if k != "score":
-                trial.set_user_attr(k, v)
-        return res["score"]
-
-    def after(study_, trial):
-        bar.update(1)
-        if study_.best_trials:
-            bar.set_postfix(best=f"{study_.best_value:.4g}")
-        if out is not None:
-            _write_history(out, _trial_rows(study_, rules))
+    def evaluate_all(configs) -> list[dict]:
+        """The objective of each config: one per worker process at a time (whole trials in
+        parallel, the sampler asked for ``workers`` trials at once), or in this process."""
+        if executor is None:
+            results = [_evaluate_in_worker(*key, c) for c in configs]
+        else:
+            futures = [executor.submit(_evaluate_in_worker, *key, c) for c in configs]
+            results = [f.result() for f in futures]
+        for r in results:
+            stats["loops"] += r.pop("_loops")
+            stats["sim_time"] += r.pop("_sim_time")
+            stats["cpu"] += r.pop("_cpu")
+        return results
 
     try:
-        if remaining:
-            study.optimize(run_trial, n_trials=remaining, callbacks=[after], catch=())
-        baselines = {}
-        for name, config in (
-            ("flc", Fuzzy()),
-            ("flc_lqr", Fuzzy(gains=_lqr_gains())),
-            ("lqr", Linear(gains=None)),
-        ):
-            baselines[name] = ev(config)["score"]
+        while remaining > 0:
+            t0 = time.perf_counter()
+            trials = [study.ask() for _ in range(min(max(1, workers), remaining))]
+            configs = [config_from_params(_suggest(t, rules), rules) for t in trials]
+            results = evaluate_all(configs)
+            wall = time.perf_counter() - t0
+            for trial, res in zip(trials, results, strict=True):
+                trial.set_user_attr("wall_s", wall)
+                for k, v in res.items():
+                    if k != "score":
+                        trial.set_user_attr(k, v)
+                study.tell(trial, res["score"])
+            remaining -= len(trials)
+            bar.update(len(trials))
+            bar.set_postfix(best=f"{study.best_value:.4g}")
+            if out is not None:
+                _write_history(out, _trial_rows(study, rules))
+        names = ("flc", "flc_lqr", "lqr")
+        scores = evaluate_all([Fuzzy(), Fuzzy(gains=_lqr_gains()), Linear(gains=None)])
+        baselines = {n: r["score"] for n, r in zip(names, scores, strict=True)}
     finally:
         bar.close()
-        ev.close()
+        if executor is not None:
+            executor.shutdown(wait=True, cancel_futures=True)
     complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
     sign = -1.0 if OBJECTIVES[objective] == "maximize" else 1.0
     best = min(complete, key=lambda t: (sign * t.value, t.number))
     rows = _trial_rows(study, rules)
     if out is not None:
         _write_history(out, rows)
-    sim = ev.sim_time
+    sim = stats["sim_time"]
     return {
         **settings,
         "direction": OBJECTIVES[objective],
         "budget": budget,
         "trials": len(complete),
-        "new_trials": remaining,
+        "new_trials": new_trials,
         "winner": config_from_params(best.params, rules),
         "winner_params": dict(best.params),
         "winner_trial": best.number,
@@ -561,8 +610,14 @@ def synthesize(
         "baselines": baselines,
         "wall_time_s": time.perf_counter() - start,
         "simulation_wall_s": sim,
-        "loops": ev.loops,
-        "loops_per_s": ev.loops / sim if sim > 0 else math.nan,
+        "loops": stats["loops"],
+        "workers": int(workers),
+        # trajectories per second of one process's simulation time (the workers run in parallel)
+        "loops_per_s": stats["loops"] / sim if sim > 0 else math.nan,
+        "loops_per_wall_s": stats["loops"] / (time.perf_counter() - start),
+        # CPU seconds of the evaluations (all processes): what the search costs on free cores
+        "cpu_time_s": stats["cpu"],
+        "loops_per_cpu_s": stats["loops"] / stats["cpu"] if stats["cpu"] > 0 else math.nan,
         "rows": rows,
     }
 
