@@ -43,10 +43,12 @@ Objectives
     [0, :data:`PUSH_MAX_IMPULSE`]).
 ``tracking`` (minimize)
     The time [s] after which the wheel stays within 2 cm of x_d under fig16's modified reference
-    (15) (x_d = 1.5 m), with no backward motion (x never more than 1 cm below its running maximum).
-    The batch evaluator runs constant references only, so this objective is one Drake diagram run
-    (:func:`~twmr_drake.sim.runner.simulate` under :func:`search_hardware`) per trial.  A run that
-    falls, moves backwards or never settles scores :data:`TRACKING_PENALTY`.
+    (15) (x_d = 1.5 m), plus the penalty :data:`BACKWARD_WEIGHT` per metre of backward motion
+    beyond :data:`BACKWARD_TOLERANCE` (x below its running maximum; the wheel must first roll back
+    to lean the body forward, so some is unavoidable).  A run still outside the band at the end
+    scores its duration plus 1 s per cm to go; a fall :data:`TRACKING_PENALTY`.  The batch
+    evaluator runs constant references only, so this objective is one Drake diagram run
+    (:func:`~twmr_drake.sim.runner.simulate` under :func:`search_hardware`) per trial.
 
 Constraints: the torque limit holds by construction (the command is saturated at it and clipped
 into the envelope); a state counts as recovered only if its largest applied command is within the
@@ -73,10 +75,10 @@ from pathlib import Path
 
 import numpy as np
 import optuna
+from optuna.storages.journal import JournalFileBackend
 from pydrake.common.yaml import yaml_dump_typed
 from tqdm.auto import tqdm
 
-from twmr_drake.analysis.pool import spawn_pool
 from twmr_drake.analysis.batch import (
     SETTLED,
     BatchLoop,
@@ -84,6 +86,7 @@ from twmr_drake.analysis.batch import (
     regulation_scenario,
     sample_box,
 )
+from twmr_drake.analysis.pool import spawn_pool
 from twmr_drake.control.configs import Fuzzy, Linear
 from twmr_drake.control.design import design_lqr
 from twmr_drake.control.rulebase import output_parameters, rule_outputs
@@ -145,8 +148,10 @@ PUSH_RUN = 6.0  # [s] simulated (the push's recovery must settle by then)
 PUSH_MAX_IMPULSE = 10.0  # [N·s], the top of the bisection's range
 PUSH_ROUNDS = 3
 PUSH_POINTS = 16
-#: The tracking objective's score when the run falls, moves backwards or never reaches x_d [s].
-TRACKING_PENALTY = 100.0
+#: The tracking objective's score when the run falls [s].
+TRACKING_PENALTY = 1000.0
+#: Seconds added per metre of backward motion beyond :data:`BACKWARD_TOLERANCE` (penalty).
+BACKWARD_WEIGHT = 100.0
 TRACKING_SCENARIO = "fig16"
 TRACKING_BAND = 0.02  # [m]
 BACKWARD_TOLERANCE = 0.01  # [m]
@@ -184,11 +189,12 @@ def search_hardware(profile: str = "envelope") -> HardwareConfig:
 
 
 def search_scenario(
-    config, *, profile: str = "envelope", duration: float = DURATION, push: Push | None = None
+    config, *, profile: str = "envelope", duration: float | None = None, push: Push | None = None
 ):
     """A regulation scenario (x_r = 0, flat) with controller ``config`` and the profile's torque
-    limit."""
+    limit; ``duration`` [s] (None: :data:`DURATION`)."""
     motor = search_motor(profile)
+    duration = DURATION if duration is None else duration
     s = regulation_scenario(
         "flc", duration=duration, torque_limit=motor.torque_limit, push=push, name="synthesis"
     )
@@ -208,9 +214,11 @@ def _range_names():
 
 
 def _output_names(rules: str):
-    return [f"n{i + 1}" for i in range(8)] if rules == "symmetric" else [
-        f"tau{i + 1}" for i in range(16)
-    ]
+    return (
+        [f"n{i + 1}" for i in range(8)]
+        if rules == "symmetric"
+        else [f"tau{i + 1}" for i in range(16)]
+    )
 
 
 def config_from_params(params: dict, rules: str = "symmetric") -> Fuzzy:
@@ -290,7 +298,7 @@ class _Evaluator:
 
     def push(self, config) -> dict:
         push = Push(start=PUSH_START, force=PUSH_FORCE, duration=PUSH_DURATION)
-        s = search_scenario(config, profile=self.profile, push=push, duration=PUSH_RUN)
+        s = search_scenario(config, profile=self.profile, push=push, duration=PUSH_RUN)  # [s]
         unit = PUSH_FORCE * PUSH_DURATION  # N·s per unit scale
         lo, hi = 0.0, PUSH_MAX_IMPULSE
         best = 0.0
@@ -313,7 +321,9 @@ class _Evaluator:
     def tracking(self, config) -> dict:
         s = load_scenario_named(TRACKING_SCENARIO)
         motor = self.motor
-        s = dataclasses.replace(s, controller=copy.deepcopy(config), torque_limit=motor.torque_limit)
+        s = dataclasses.replace(
+            s, controller=copy.deepcopy(config), torque_limit=motor.torque_limit
+        )
         t0 = time.perf_counter()
         r = simulate(validate_scenario(s), hardware=search_hardware(self.profile))
         self.sim_time += time.perf_counter() - t0
@@ -323,11 +333,16 @@ class _Evaluator:
         backward = float(np.max(np.maximum.accumulate(x) - x)) if len(x) else 0.0
         out = {"backward_motion": backward, "status": r.status}
         inside = np.abs(x - x_d) <= TRACKING_BAND
-        if r.status == "fell" or backward > BACKWARD_TOLERANCE or not len(x) or not inside[-1]:
+        if r.status == "fell" or not len(x):
             return {"score": TRACKING_PENALTY, **out}
         outside = np.flatnonzero(~inside)
-        k = 0 if outside.size == 0 else int(outside[-1]) + 1
-        return {"score": float(r.t[k]), **out}
+        if inside[-1]:
+            reach = float(r.t[0 if outside.size == 0 else int(outside[-1]) + 1])
+        else:  # not there at the end: the duration plus 1 s per cm still to go
+            reach = float(s.duration + 100.0 * abs(x[-1] - x_d))
+        out["reach_time"] = reach
+        excess = max(0.0, backward - BACKWARD_TOLERANCE)
+        return {"score": reach + BACKWARD_WEIGHT * excess, **out}
 
     def __call__(self, config) -> dict:
         return getattr(self, self.objective)(config)
@@ -434,9 +449,6 @@ def _write_history(out: Path, rows) -> None:
 def _storage(out: Path | None):
     if out is None:
         return None
-    from optuna.storages.journal import JournalFileBackend
-
-    # optuna.storages.journal is a submodule that optuna does not import on its own
     return optuna.storages.JournalStorage(JournalFileBackend(str(out / _JOURNAL)))
 
 
@@ -546,7 +558,9 @@ def synthesize(
             study.tell(t.number, state=optuna.trial.TrialState.FAIL)
     done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
     remaining = new_trials = max(0, budget - len(done))
-    bar = tqdm(total=budget, initial=len(done), desc=f"synthesize {objective}", disable=not progress)
+    bar = tqdm(
+        total=budget, initial=len(done), desc=f"synthesize {objective}", disable=not progress
+    )
     key = (objective, profile, int(n_states), int(states_seed))
     executor = spawn_pool(workers) if workers > 1 else None
     stats = {"loops": 0, "sim_time": 0.0, "cpu": 0.0}

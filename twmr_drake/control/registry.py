@@ -77,6 +77,7 @@ def synthesized_config(name: str) -> Fuzzy:
     text = resources.files(__package__).joinpath("synthesized", f"{name}.yaml").read_text()
     return load_typed(Fuzzy, what="synthesized controller", text=text)
 
+
 _CONFIGS: dict[str, Callable[[TwmrParams | None], object]] = {
     "lqr": lambda params: Linear(gains=None),
     "linear_k": lambda params: Linear(gains=list(EXPERIMENTAL_GAINS)),
@@ -85,7 +86,10 @@ _CONFIGS: dict[str, Callable[[TwmrParams | None], object]] = {
     "ftpc": lambda params: Ftpc(),
     "smc": lambda params: Smc(),
     "flc_lqr": lambda params: Fuzzy(gains=design_lqr(params).K.tolist()),
-} | {name: (lambda params, name=name: synthesized_config(name)) for name in SYNTHESIZED_CONTROLLER_NAMES}
+} | {
+    name: (lambda params, name=name: synthesized_config(name))
+    for name in SYNTHESIZED_CONTROLLER_NAMES
+}
 
 
 def controller_config(name: str, *, params: TwmrParams | None = None):
@@ -96,9 +100,7 @@ def controller_config(name: str, *, params: TwmrParams | None = None):
     scenario's plant and slope).
     """
     if name not in _CONFIGS:
-        raise ValueError(
-            f"unknown controller {name!r}; known: {', '.join(NAMED_CONTROLLER_NAMES)}"
-        )
+        raise ValueError(f"unknown controller {name!r}; known: {', '.join(NAMED_CONTROLLER_NAMES)}")
     return _CONFIGS[name](params)
 
 

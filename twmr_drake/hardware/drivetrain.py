@@ -298,8 +298,8 @@ def _check(name, value, *, owner="MotorConfig", positive=False):
 # ------------------------------------------------------------------------- driver and motor
 def _clip(x, lower, upper):
     """min(max(x, lower), upper) for lower ≤ upper: Python comparisons on floats, numpy's on float
-    arrays, Drake's own min/max nodes otherwise (each argument then appears once in the expression tree, where
-    ``scalar.clip``'s if-then-else repeats it)."""
+    arrays, Drake's own min/max nodes otherwise (each argument then appears once in the expression
+    tree, where ``scalar.clip``'s if-then-else repeats it)."""
     if isinstance(x, float) and isinstance(lower, float) and isinstance(upper, float):
         return lower if x < lower else (upper if x > upper else x)
     if scalar.is_array(x):  # float arrays (the batch evaluator): elementwise

@@ -1,0 +1,212 @@
+"""The FLC synthesis (analysis/synthesis.py, ``twmr-drake synthesize``) and what it needs: the
+motor envelope in the batch evaluator, the 16-rule-output option, the named synthesized controller.
+"""
+
+import dataclasses
+import json
+from importlib import resources
+
+import numpy as np
+import pytest
+
+from twmr_drake.analysis import synthesis
+from twmr_drake.analysis.batch import OUTCOMES, BatchLoop, classify_result, regulation_scenario
+from twmr_drake.cli.app import main
+from twmr_drake.control.configs import Fuzzy
+from twmr_drake.control.registry import (
+    NAMED_CONTROLLER_NAMES,
+    SYNTHESIZED_CONTROLLER_NAMES,
+    controller_config,
+    fuzzy_rule_base,
+)
+from twmr_drake.control.rulebase import (
+    FuzzyRuleBase,
+    firing_strengths,
+    fuzzy_torque,
+    rule_outputs,
+)
+from twmr_drake.errors import ScenarioError
+from twmr_drake.model.paper import PAPER_RANGES
+from twmr_drake.scenarios import load_scenario, validate_scenario
+from twmr_drake.sim.runner import simulate
+
+
+# ------------------------------------------------------------------------------ the envelope
+def test_plant_torque_is_the_voltage_and_current_limited_command():
+    """τ = u clipped into g·clip((±V − k_e N ψ̇)/R, −I_max, I_max), written out independently."""
+    motor = synthesis.search_motor("envelope")
+    loop = BatchLoop(regulation_scenario("lqr", duration=1.0), motor=motor)
+    r = loop.params.wheel_radius
+    rate = np.linspace(-6.0, 6.0, 25)  # ψ̇ [rad/s]
+    v, w = r * rate, np.zeros_like(rate)
+    g = motor.efficiency * motor.gear_ratio * motor.torque_constant  # N·m/A at the wheel
+    emf = motor.torque_constant * motor.gear_ratio * rate  # k_e·ω_m [V]
+    i_hi = np.clip(
+        (motor.voltage - emf) / motor.resistance, -motor.current_limit, motor.current_limit
+    )
+    i_lo = np.clip(
+        (-motor.voltage - emf) / motor.resistance, -motor.current_limit, motor.current_limit
+    )
+    for u in (-30.0, -5.0, 0.0, 12.0, 30.0):
+        expected = np.clip(u, g * i_lo, g * i_hi)
+        np.testing.assert_allclose(
+            loop.plant_torque(np.full_like(rate, u), v, w), expected, atol=1e-9
+        )
+    # no torque left in the direction of motion at the no-load wheel rate (4.375 rad/s)
+    assert loop.plant_torque(
+        np.array([30.0]), np.array([r * motor.no_load_wheel_rate]), np.zeros(1)
+    )[0] == pytest.approx(0.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("profile", ["envelope", "rotor"])
+def test_batch_envelope_agrees_with_the_drake_drive_train(profile):
+    """The batch loop with the motor against the Drake diagram under the same condition as a
+    hardware profile (actuation on: the drive train's continuous law), LQR from states that drive
+    the wheel into the voltage-limited part: the same outcomes, states within 0.05 (the measured
+    largest difference at STIFF_STEP_RATE = 2 is 0.037, batch.py)."""
+    motor = synthesis.search_motor(profile)
+    s = regulation_scenario("lqr", torque_limit=motor.torque_limit, duration=3.0)
+    X = np.array([[0.3, 0.0, 0.3, 0.0], [0.0, 0.3, 0.1, 1.0], [0.5, 0.0, 0.6, 0.0]])
+    loop = BatchLoop(s, motor=motor)
+    b = loop.simulate(X, record=True)
+    reached = 0.0
+    for j, x0 in enumerate(X):
+        r = simulate(
+            dataclasses.replace(s, initial_state=x0.tolist()),
+            hardware=synthesis.search_hardware(profile),
+            compute_metrics=False,
+        )
+        assert classify_result(r)[0] == OUTCOMES[b.outcome[j]]
+        m = min(len(r.t), int(np.sum(np.isfinite(b.states[:, j, 0]))))
+        assert np.max(np.abs(r.state[:m] - b.states[:m, j])) < 0.05
+        reached = max(reached, float(b.max_abs_rate[j]))
+    assert reached > loop.corner_rate  # the envelope's rate-dependent part was exercised
+
+
+def test_motor_with_a_current_loop_is_refused():
+    motor = dataclasses.replace(synthesis.search_motor(), current_time_constant=5e-4)
+    with pytest.raises(ValueError, match="current_time_constant must be 0"):
+        BatchLoop(regulation_scenario("lqr", duration=1.0), motor=motor)
+
+
+# ------------------------------------------------------------------------- the rule outputs
+def test_sixteen_rule_outputs():
+    """Skew-symmetric rule outputs reproduce the 8-parameter rule base; an asymmetric set is its
+    own weighted average (6), computed here from the firing strengths."""
+    n = np.array([23.8, 23.45, 13.8, 13.45, 23.2, 22.85, 13.2, 12.85])
+    e = np.array([[0.1, -0.05, 0.02, 0.1], [-0.3, 0.2, -0.1, 0.0]])
+    sym = fuzzy_rule_base(Fuzzy(rule_outputs=rule_outputs(n).tolist()))
+    np.testing.assert_allclose(sym.output_parameters, n)
+    np.testing.assert_allclose(sym.torque(e), fuzzy_torque(e, n, PAPER_RANGES), rtol=1e-12)
+    tau = np.arange(1.0, 17.0)
+    rb = FuzzyRuleBase.from_rule_outputs(tau, PAPER_RANGES)
+    assert rb.output_parameters is None
+    w = firing_strengths(e, PAPER_RANGES)
+    np.testing.assert_allclose(rb.torque(e), (w @ tau) / w.sum(axis=1), rtol=1e-12)
+    assert rb.torque_float(*e[0]) == pytest.approx(float(rb.torque(e[0:1])[0]), rel=1e-12)
+
+
+def test_rule_outputs_validated():
+    s = regulation_scenario("flc", duration=1.0)
+    s.controller = Fuzzy(rule_outputs=[1.0] * 15)
+    with pytest.raises(ScenarioError, match="rule_outputs must be 16 finite numbers"):
+        validate_scenario(s)
+
+
+# -------------------------------------------------------------------------------- the search
+@pytest.fixture
+def short(monkeypatch):
+    """Two-second runs (the search's own duration is 8 s)."""
+    monkeypatch.setattr(synthesis, "DURATION", 2.0)
+
+
+def _run(out, *extra):
+    argv = ["synthesize", "--states", "6", "--out", str(out), "--workers", "1"]
+    return main(argv + ["--no-validate", "--no-progress", *extra])
+
+
+def _rows(out):
+    return json.loads((out / "trials.json").read_text())
+
+
+def test_synthesize_end_to_end_and_yaml_round_trip(tmp_path, short, capsys):
+    assert _run(tmp_path, "--budget", "3", "--json") == 0
+    summary = json.loads(capsys.readouterr().out)
+    for name in ("study.journal", "trials.csv", "trials.json", "winner.yaml", "controller.yaml"):
+        assert (tmp_path / name).is_file()
+    rows = _rows(tmp_path)
+    assert [r["number"] for r in rows] == [0, 1, 2]
+    # the first two trials are the starting points: the vertex rule of k and of the LQR gains
+    start = synthesis.starting_points()
+    assert rows[0]["n1"] == pytest.approx(start["flc"]["n1"])
+    assert rows[1]["n1"] == pytest.approx(start["flc_lqr"]["n1"])
+    best = max(rows, key=lambda r: (r["score"], -r["number"]))
+    assert summary["winner_score"] == best["score"] and summary["winner_trial"] == best["number"]
+    assert summary["baselines"]["flc_lqr"] == rows[1]["score"]
+    # winner.yaml is a scenario whose controller is the winner, explicit outputs and ranges
+    s = load_scenario(tmp_path / "winner.yaml")
+    assert isinstance(s.controller, Fuzzy)
+    assert s.controller.output_parameters == pytest.approx([best[f"n{i}"] for i in range(1, 9)])
+    assert s.controller.ranges == pytest.approx([best[f"m{j}"] for j in range(1, 5)])
+    assert s.torque_limit == pytest.approx(synthesis.search_motor().torque_limit)
+    # and its score is reproduced by evaluating that loaded config
+    score = synthesis.evaluate(s.controller, n_states=6)["score"]
+    assert score == summary["winner_score"]
+
+
+def test_resume_and_determinism(tmp_path, short):
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert _run(a, "--budget", "3") == 0
+    assert _run(b, "--budget", "2") == 0
+    assert _run(b, "--budget", "3") == 0  # resumed: one more trial
+    ra, rb = _rows(a), _rows(b)
+    assert len(rb) == 3
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]  # noqa: E731
+    # the same seed gives the same trials (two uninterrupted calls agree, and so do the trials
+    # the resumed call had already run)
+    assert strip(ra)[:2] == strip(rb)[:2]
+    c = tmp_path / "c"
+    assert _run(c, "--budget", "3") == 0
+    assert strip(_rows(c)) == strip(ra)
+    # a directory holding other settings is refused
+    assert _run(b, "--budget", "4", "--seed", "1") == 2
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--budget", "0"], "--budget must be in 1..100000"),
+        (["--states", "0"], "--states must be in 1..100000"),
+        (["--budget", "200000"], "--budget must be in 1..100000"),
+    ],
+)
+def test_bad_arguments(tmp_path, capsys, extra, message):
+    assert _run(tmp_path / "o", *extra) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()  # checked before the output directory is made
+
+
+def test_unknown_objective_is_an_argument_error(tmp_path):
+    with pytest.raises(SystemExit) as exc:
+        _run(tmp_path, "--objective", "speed")
+    assert exc.value.code == 2
+
+
+def test_push_objective_brackets_the_recovered_impulse(short):
+    """The push score is a recovered impulse, and the next step of its last grid is not."""
+    res = synthesis.evaluate(Fuzzy(gains=synthesis._lqr_gains()), "push")
+    assert 0.0 < res["score"] < synthesis.PUSH_MAX_IMPULSE
+
+
+# ------------------------------------------------------------------------- named controllers
+@pytest.mark.parametrize("name", SYNTHESIZED_CONTROLLER_NAMES)
+def test_named_synthesized_controller_builds(name):
+    assert name in NAMED_CONTROLLER_NAMES
+    c = controller_config(name)
+    assert isinstance(c, Fuzzy) and c.output_parameters is not None
+    loop = BatchLoop(regulation_scenario(name, duration=1.0))
+    u = loop.command(np.zeros((1, 4)))
+    assert u == pytest.approx([0.0], abs=1e-9)  # the skew symmetry: no torque at the origin
+    text = resources.files("twmr_drake.control").joinpath("synthesized", f"{name}.yaml").read_text()
+    assert "twmr-drake synthesize" in text
