@@ -47,7 +47,7 @@ from pydrake.common.yaml import yaml_dump_typed
 
 from twmr_drake.analysis import batch
 from twmr_drake.analysis.pool import process_map
-from twmr_drake.control.registry import CONTROLLER_NAMES
+from twmr_drake.control.registry import CONTROLLER_NAMES, SELECTABLE_CONTROLLER_NAMES
 from twmr_drake.errors import HardwareConfigError, SweepConfigError
 from twmr_drake.hardware.overlay import apply_overlay, overlay_value
 from twmr_drake.hardware.system import load_profile
@@ -187,12 +187,12 @@ def validate_config(config: SweepConfig, where: str = "sweep config") -> SweepCo
             _fail(where, f"{name} must be a {kind} integer, got {v!r}")
     if not c.controllers:
         _fail(where, "controllers must name at least one controller")
-    bad = [n for n in c.controllers if n not in CONTROLLER_NAMES]
+    bad = [n for n in c.controllers if n not in SELECTABLE_CONTROLLER_NAMES]
     if bad:
         _fail(
             where,
             f"controllers: unknown {', '.join(map(repr, bad))}; known: "
-            f"{', '.join(CONTROLLER_NAMES)}",
+            f"{', '.join(SELECTABLE_CONTROLLER_NAMES)}",
         )
     if len(set(c.controllers)) != len(c.controllers):
         _fail(where, f"controllers must not repeat a name, got {c.controllers!r}")

@@ -5,7 +5,7 @@ from __future__ import annotations
 from twmr_drake.analysis.compare import TASKS
 from twmr_drake.analysis.experiments import PROFILES
 from twmr_drake.cli import args as cli
-from twmr_drake.control.registry import CONTROLLER_NAMES
+from twmr_drake.control.registry import CONTROLLER_NAMES, SELECTABLE_CONTROLLER_NAMES
 from twmr_drake.io.comparison import compare
 
 __all__ = ["register", "run"]
@@ -40,13 +40,13 @@ def run(args) -> int:
         raise cli.CliError(f"unknown profile {args.profile}; known: {', '.join(PROFILES)}")
     controllers = cli.comma_list(args.controllers)
     tasks = cli.comma_list(args.tasks)
-    bad = [c for c in controllers if c not in CONTROLLER_NAMES] + [
+    bad = [c for c in controllers if c not in SELECTABLE_CONTROLLER_NAMES] + [
         t for t in tasks if t not in TASKS
     ]
     if bad or not controllers or not tasks:
         raise cli.CliError(
             f"unknown controller/task {', '.join(bad) or '(none given)'}; controllers: "
-            f"{', '.join(CONTROLLER_NAMES)}; tasks: {', '.join(TASKS)}"
+            f"{', '.join(SELECTABLE_CONTROLLER_NAMES)}; tasks: {', '.join(TASKS)}"
         )
     out = cli.output_directory(args.out)
     compare(out, profile=args.profile, controllers=controllers, tasks=tasks)

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from twmr_drake.cli import args as cli
-from twmr_drake.control.registry import CONTROLLER_NAMES
+from twmr_drake.control.registry import CONTROLLER_NAMES, SELECTABLE_CONTROLLER_NAMES
 from twmr_drake.errors import CertificateError
 from twmr_drake.hardware.system import load_profile
 from twmr_drake.io.roa_plots import write_roa_maps
@@ -71,7 +71,7 @@ def run(args) -> int:
         if args.controller.strip() == "all"
         else cli.comma_list(args.controller)
     )
-    cli.check_names(names, CONTROLLER_NAMES, "unknown controller")
+    cli.check_names(names, SELECTABLE_CONTROLLER_NAMES, "unknown controller")
     if args.grid is not None and not 2 <= args.grid <= 1001:
         raise cli.CliError(f"--grid must be between 2 and 1001, got {args.grid}")
     cli.check_options(args, "duration", "torque_limit")

@@ -51,6 +51,7 @@ __all__ = [
     "ALL_CONTROLLER_NAMES",
     "SYNTHESIZED_CONTROLLER_NAMES",
     "NAMED_CONTROLLER_NAMES",
+    "SELECTABLE_CONTROLLER_NAMES",
     "synthesized_config",
     "controller_config",
     "build_controller",
@@ -63,6 +64,9 @@ CONTROLLER_NAMES = ("lqr", "linear_k", "linear_2k", "flc", "ftpc", "smc")
 ALL_CONTROLLER_NAMES = CONTROLLER_NAMES + ("flc_lqr",)
 #: Fuzzy controllers found by ``twmr-drake synthesize``, shipped as package data.
 SYNTHESIZED_CONTROLLER_NAMES = ("flc_synth_roa",)
+#: The controllers a comparison accepts by name (compare, sweeps, roa-map); their defaults stay
+#: :data:`CONTROLLER_NAMES`.
+SELECTABLE_CONTROLLER_NAMES = CONTROLLER_NAMES + SYNTHESIZED_CONTROLLER_NAMES
 #: Every name :func:`controller_config` accepts.
 NAMED_CONTROLLER_NAMES = ALL_CONTROLLER_NAMES + SYNTHESIZED_CONTROLLER_NAMES
 

@@ -30,7 +30,7 @@ import numpy as np
 
 from twmr_drake.analysis import batch
 from twmr_drake.analysis.batch import OUTCOMES, SettleCriteria
-from twmr_drake.control.registry import CONTROLLER_NAMES
+from twmr_drake.control.registry import SELECTABLE_CONTROLLER_NAMES
 from twmr_drake.hardware.system import load_profile
 from twmr_drake.model.plant import STATE_NAMES, STATE_UNITS
 from twmr_drake.model.serialize import json_text
@@ -55,7 +55,7 @@ SLICES = {"theta_thetadot": (2, 3), "x_theta": (0, 2)}
 #: Half-widths of the slice ranges per controller [m, m/s, rad, rad/s] (θ stops short of the 80°
 #: fall angle); chosen so that each map shows the controller's boundary where it has one (the FLC's
 #: is close to the origin).
-SLICE_HALF_WIDTHS = {c: (3.0, 2.0, 1.35, 12.0) for c in CONTROLLER_NAMES} | {
+SLICE_HALF_WIDTHS = {c: (3.0, 2.0, 1.35, 12.0) for c in SELECTABLE_CONTROLLER_NAMES} | {
     "flc": (0.6, 0.4, 0.15, 0.8)
 }
 
