@@ -17,6 +17,8 @@ from twmr_drake.control.design import design_lqr
 from twmr_drake.control.registry import (
     ALL_CONTROLLER_NAMES,
     CONTROLLER_NAMES,
+    NAMED_CONTROLLER_NAMES,
+    SELECTABLE_CONTROLLER_NAMES,
     build_controller,
     controller_config,
     fuzzy_rule_base,
@@ -35,7 +37,7 @@ from twmr_drake.scenarios import (
 from twmr_drake.sim.diagram import make_controller
 
 
-@pytest.mark.parametrize("name", ALL_CONTROLLER_NAMES)
+@pytest.mark.parametrize("name", NAMED_CONTROLLER_NAMES)
 def test_every_name_builds_its_controller(name):
     config = controller_config(name)
     assert config == controller_config(name) and config is not controller_config(name)
@@ -67,7 +69,7 @@ def test_names_and_configs():
 
 def test_every_list_of_controllers_is_the_registrys():
     assert tuple(DEFAULT_BOX_HALF_WIDTHS) == CONTROLLER_NAMES
-    assert tuple(SLICE_HALF_WIDTHS) == CONTROLLER_NAMES
+    assert tuple(SLICE_HALF_WIDTHS) == SELECTABLE_CONTROLLER_NAMES
     assert tuple(SweepConfig().controllers) == CONTROLLER_NAMES
     assert set(CONTROLLERS) | set(UNAVAILABLE) == set(ALL_CONTROLLER_NAMES)
     assert not set(CONTROLLERS) & set(UNAVAILABLE)
