@@ -147,6 +147,7 @@ def test_every_option_has_help():
         "sweep",
         "calibrate",
         "sensitivity",
+        "synthesize",
     }
     assert missing == []
 

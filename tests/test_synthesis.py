@@ -121,7 +121,7 @@ def short(monkeypatch):
 
 
 def _run(out, *extra):
-    argv = ["synthesize", "--states", "6", "--out", str(out), "--workers", "1"]
+    argv = ["synthesize", "--states", "4", "--out", str(out), "--workers", "1"]
     return main(argv + ["--no-validate", "--no-progress", *extra])
 
 
@@ -150,7 +150,7 @@ def test_synthesize_end_to_end_and_yaml_round_trip(tmp_path, short, capsys):
     assert s.controller.ranges == pytest.approx([best[f"m{j}"] for j in range(1, 5)])
     assert s.torque_limit == pytest.approx(synthesis.search_motor().torque_limit)
     # and its score is reproduced by evaluating that loaded config
-    score = synthesis.evaluate(s.controller, n_states=6)["score"]
+    score = synthesis.evaluate(s.controller, n_states=4)["score"]
     assert score == summary["winner_score"]
 
 

@@ -56,7 +56,9 @@ record them):
     Neither: still upright at the end, but outside the band during the final ``hold`` seconds.
 
 Scope: the nominal model (ideal sensing and actuation; a hardware profile's sensors, estimator,
-motor and backlash exist only in the Drake diagram), a constant reference (``!Regulation``), any
+current loop and backlash exist only in the Drake diagram; the driver's current and voltage limits
+and the reflected rotor inertia can be added, ``BatchLoop(motor=...)``), a constant reference
+(``!Regulation``), any
 slope, push, drive and rolling resistance of the scenario.  Per-sample plant parameters
 (``params={"pendulum_mass": array, ...}``, any :class:`~twmr_drake.model.params.TwmrParams` field
 but the reflected rotor inertia) and per-sample drive friction (``drive_resistance={"viscous":
