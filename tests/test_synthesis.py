@@ -27,7 +27,7 @@ from twmr_drake.control.rulebase import (
 )
 from twmr_drake.errors import ScenarioError
 from twmr_drake.model.paper import PAPER_RANGES
-from twmr_drake.scenarios import load_scenario, validate_scenario
+from twmr_drake.scenarios import Push, load_scenario, validate_scenario
 from twmr_drake.sim.runner import simulate
 
 
@@ -116,12 +116,15 @@ def test_rule_outputs_validated():
 # -------------------------------------------------------------------------------- the search
 @pytest.fixture
 def short(monkeypatch):
-    """Two-second runs (the search's own duration is 8 s)."""
-    monkeypatch.setattr(synthesis, "DURATION", 2.0)
+    """Short runs (the search's own are 8 s, the push objective's 6 s)."""
+    monkeypatch.setattr(synthesis, "DURATION", 1.5)
+    monkeypatch.setattr(synthesis, "PUSH_RUN", 3.0)
 
 
 def _run(out, *extra):
+    # the torque_limit profile: no voltage-limited periods to integrate with short steps (fast)
     argv = ["synthesize", "--states", "4", "--out", str(out), "--workers", "1"]
+    argv += ["--profile", "torque_limit"]
     return main(argv + ["--no-validate", "--no-progress", *extra])
 
 
@@ -150,24 +153,21 @@ def test_synthesize_end_to_end_and_yaml_round_trip(tmp_path, short, capsys):
     assert s.controller.ranges == pytest.approx([best[f"m{j}"] for j in range(1, 5)])
     assert s.torque_limit == pytest.approx(synthesis.search_motor().torque_limit)
     # and its score is reproduced by evaluating that loaded config
-    score = synthesis.evaluate(s.controller, n_states=4)["score"]
+    score = synthesis.evaluate(s.controller, profile="torque_limit", n_states=4)["score"]
     assert score == summary["winner_score"]
 
 
 def test_resume_and_determinism(tmp_path, short):
+    """The same seed gives the same trials, and a search resumed from its journal continues as the
+    uninterrupted one (CMA-ES restores its state from the stored trials)."""
     a, b = tmp_path / "a", tmp_path / "b"
     assert _run(a, "--budget", "3") == 0
     assert _run(b, "--budget", "2") == 0
+    assert len(_rows(b)) == 2
     assert _run(b, "--budget", "3") == 0  # resumed: one more trial
-    ra, rb = _rows(a), _rows(b)
-    assert len(rb) == 3
     strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]  # noqa: E731
-    # the same seed gives the same trials (two uninterrupted calls agree, and so do the trials
-    # the resumed call had already run)
-    assert strip(ra)[:2] == strip(rb)[:2]
-    c = tmp_path / "c"
-    assert _run(c, "--budget", "3") == 0
-    assert strip(_rows(c)) == strip(ra)
+    assert strip(_rows(b)) == strip(_rows(a))
+    assert _rows(a)[2]["n1"] != _rows(a)[1]["n1"]  # trial 2 is the sampler's, not a start point
     # a directory holding other settings is refused
     assert _run(b, "--budget", "4", "--seed", "1") == 2
 
@@ -195,8 +195,23 @@ def test_unknown_objective_is_an_argument_error(tmp_path):
 
 def test_push_objective_brackets_the_recovered_impulse(short):
     """The push score is a recovered impulse, and the next step of its last grid is not."""
-    res = synthesis.evaluate(Fuzzy(gains=synthesis._lqr_gains()), "push")
-    assert 0.0 < res["score"] < synthesis.PUSH_MAX_IMPULSE
+    config = Fuzzy(gains=synthesis._lqr_gains())
+    best = synthesis.evaluate(config, "push", profile="torque_limit")["score"]
+    assert 0.0 < best < synthesis.PUSH_MAX_IMPULSE
+    step = synthesis.PUSH_MAX_IMPULSE / synthesis.PUSH_POINTS**synthesis.PUSH_ROUNDS  # N·s
+    push = Push(
+        start=synthesis.PUSH_START, force=synthesis.PUSH_FORCE, duration=synthesis.PUSH_DURATION
+    )
+    s = synthesis.search_scenario(
+        config, profile="torque_limit", push=push, duration=synthesis.PUSH_RUN
+    )
+    impulses = np.array([best, -best, best + step, -(best + step)])  # N·s
+    scale = impulses / (synthesis.PUSH_FORCE * synthesis.PUSH_DURATION)
+    r = BatchLoop(s, motor=synthesis.search_motor("torque_limit")).simulate(
+        np.zeros((4, 4)), push_scale=scale
+    )
+    settled = r.outcome == OUTCOMES.index("settled")
+    assert settled[:2].all() and not settled[2:].all()
 
 
 # ------------------------------------------------------------------------- named controllers
