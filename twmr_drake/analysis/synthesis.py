@@ -124,13 +124,14 @@ SEARCH_PROFILES = ("envelope", "torque_limit", "rotor")
 RULE_MODES = ("symmetric", "all16")
 #: Half-widths of the box of initial states [x m, ẋ m/s, θ rad, θ̇ rad/s] of the roa objective,
 #: centred on the upright origin.  Chosen so that the LQR loop under the ``envelope`` profile
-#: settles from 50–90 % of it (74 % of the default 256 states, seed 0; summary.json records it).
+#: settles from 50–90 % of it (76.2 % of the default 256 states, seed 0; summary.json records it).
 ROA_BOX_HALF_WIDTHS = (0.5, 0.3, 0.4, 1.0)
 #: Simulated time of each regulation run [s].
 DURATION = 8.0
 #: Default number of search states (roa).
 DEFAULT_STATES = 256
-#: Default number of trials per objective (the roa default fits 15 min on 2 cores: README).
+#: Default number of trials per objective (the roa default simulates about 39 000 loops of 8 s,
+#: most of them in the voltage-limited periods' short steps).
 DEFAULT_BUDGET = {"roa": 150, "push": 100, "tracking": 30}
 #: |n_i| (or |τ_i|) ≤ this [N·m]: beyond about three times the 17.85 N·m limit a rule output only
 #: saturates.
