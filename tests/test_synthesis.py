@@ -225,3 +225,23 @@ def test_named_synthesized_controller_builds(name):
     assert u == pytest.approx([0.0], abs=1e-9)  # the skew symmetry: no torque at the origin
     text = resources.files("twmr_drake.control").joinpath("synthesized", f"{name}.yaml").read_text()
     assert "twmr-drake synthesize" in text
+
+
+def test_all16_starting_points_are_the_symmetric_ones():
+    """The 16-output search starts from the same two controllers as the 8-parameter one."""
+    e = synthesis.roa_states(5, seed=3)
+    for name, p8 in synthesis.starting_points("symmetric").items():
+        p16 = synthesis.starting_points("all16")[name]
+        c8 = synthesis.config_from_params(p8, "symmetric")
+        c16 = synthesis.config_from_params(p16, "all16")
+        assert c16.rule_outputs is not None and len(c16.rule_outputs) == 16
+        np.testing.assert_allclose(
+            fuzzy_rule_base(c16).torque(e), fuzzy_rule_base(c8).torque(e), rtol=1e-12
+        )
+
+
+def test_tracking_score_is_reach_time_plus_the_backward_penalty():
+    res = synthesis.evaluate(Fuzzy(gains=synthesis._lqr_gains()), "tracking")
+    assert res["status"] == "completed" and res["backward_motion"] >= 0.0
+    excess = max(0.0, res["backward_motion"] - synthesis.BACKWARD_TOLERANCE)
+    assert res["score"] == pytest.approx(res["reach_time"] + synthesis.BACKWARD_WEIGHT * excess)
