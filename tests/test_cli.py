@@ -148,6 +148,7 @@ def test_every_option_has_help():
         "sweep",
         "calibrate",
         "sensitivity",
+        "synthesize",
     }
     assert missing == []
 

@@ -26,6 +26,7 @@ from twmr_drake.cli import (
     run,
     sensitivity,
     sweep,
+    synthesize,
 )
 from twmr_drake.cli.args import CliError, Parser
 from twmr_drake.errors import TwmrError
@@ -45,6 +46,7 @@ _COMMAND_MODULES = (
     sweep,
     calibrate,
     sensitivity,
+    synthesize,
 )
 
 
