@@ -51,10 +51,11 @@ from twmr_drake.analysis.roa.loop import (
     FuzzyLaw,
     LinearLaw,
     LockedWheelLaw,
+    RuleBaseLaw,
     ray_level,
 )
 from twmr_drake.analysis.roa.sos import LevelSearch, TrigPolynomialLoop, make_solver
-from twmr_drake.control.configs import Linear
+from twmr_drake.control.configs import Fuzzy, Linear
 from twmr_drake.control.design import design_lqr
 from twmr_drake.control.registry import ALL_CONTROLLER_NAMES, controller_config
 from twmr_drake.errors import CertificateError, TwmrError
@@ -74,6 +75,8 @@ __all__ = [
     "certify_flc",
     "certify_locked_wheel",
     "certify",
+    "certify_rule_base",
+    "certify_config",
     "law_from_parameters",
 ]
 
@@ -277,6 +280,8 @@ def law_from_parameters(parameters: dict):
         return FuzzyLaw(parameters["gains"], parameters["ranges"])
     if kind == "locked_wheel":
         return LockedWheelLaw(*parameters["gains"])
+    if kind == "rule_base":
+        return RuleBaseLaw(parameters["output_parameters"], parameters["ranges"])
     raise CertificateError(f"unknown controller_parameters type {kind!r}")
 
 
@@ -797,3 +802,118 @@ def _certify(controller: str, kw: dict, params) -> Certificate:
             return certify_lqr(**kw)
         return certify_linear(config.gains, name=controller, **kw)
     return certify_flc(config.gains, config.ranges, name=controller, **kw)
+
+
+# ---------------------------------------------------------------------------------------------
+# a given config (a searched rule base)
+# ---------------------------------------------------------------------------------------------
+#: Relative size of the triple coefficients below which a rule base counts as vertex-matched.
+SEPARABLE_TOLERANCE = 1e-9
+
+
+def certify_rule_base(
+    output_parameters,
+    ranges=PAPER_RANGES,
+    *,
+    name: str = "flc_rule_base",
+    S=None,
+    params: TwmrParams | None = None,
+    degree: int = 8,
+    **options,
+) -> Certificate:
+    """Certify the T–S FLC (5)–(6) with any output parameters n₁..n₈ on the continuous exact loop.
+
+    On each orthant of the box |e_j| ≤ m_j the rule base is a polynomial of degree 6
+    (:class:`~twmr_drake.analysis.roa.loop.RuleBaseLaw`), so D·V̇ has degree 7 and the SOS degree
+    must be at least 8; as in :func:`certify_flc` the odd symmetry leaves 8 orthant programs, the
+    level is capped so that the ellipsoid lies in the box and, with a torque limit, so that the
+    bound of :meth:`RuleBaseLaw.torque_bound` on |u| stays ≤ u_max.  ``S`` defaults to the Lyapunov
+    solution of the linearization with Bryson weights, as in :func:`certify_flc`.  Other parameters
+    as :func:`certify_linear`.
+    """
+    params = params or TwmrParams()
+    law = RuleBaseLaw(output_parameters, ranges)
+    if int(degree) < 8:
+        raise CertificateError(
+            f"degree must be >= 8 for a general rule base (D*Vdot has degree 7), got {degree!r}"
+        )
+    lyapunov = "given"
+    if S is None:
+        u_ref = float(np.sum(np.abs(list(law.coefficients.values()))))
+        S, _, _ = _lyapunov_for_gain(
+            law.linear_gains, params, q=tuple(1.0 / law.ranges**2), r=1.0 / u_ref**2
+        )
+        lyapunov = (
+            "A_cl^T S + S A_cl = -(diag(1/m_j^2) + k k^T/u_ref^2), k the rule base's "
+            f"linearization gain, u_ref = sum |c_A| = {u_ref:.4g} N*m"
+        )
+    S = np.asarray(S, dtype=float)
+    if np.any(np.linalg.eigvalsh(0.5 * (S + S.T)) <= 0):
+        raise CertificateError(
+            "S must be positive definite: the rule base's linearization (gains "
+            f"{np.round(law.linear_gains, 4).tolist()}) is not stable, so no Lyapunov V exists"
+        )
+    rho_box = float(np.min(law.ranges**2 / np.diag(np.linalg.inv(S))))
+
+    def rho_torque(u_max):
+        if u_max is None or law.torque_bound(np.full(4, np.inf)) <= u_max:
+            return None
+        d = np.diag(np.linalg.inv(S))
+        lo, hi = 0.0, rho_box
+        for _ in range(80):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if law.torque_bound(np.sqrt(mid * d)) <= u_max else (lo, mid)
+        return lo
+
+    cert = _search(
+        name,
+        law,
+        S,
+        params,
+        degree=int(degree),
+        rho_torque=rho_torque,
+        rho_box=rho_box,
+        lyapunov=lyapunov,
+        **options,
+    )
+    cert.assumptions["law_form"] = (
+        "inside the box |e_j| <= m_j the rule base (6) equals, on each orthant, "
+        "u = sum_A c_A prod_{j in A} (2 e_j/m_j - sign_j e_j^2/m_j^2) over the single and triple "
+        "input subsets A (RuleBaseLaw); the set lies in the box"
+    )
+    cert.details["box_half_widths"] = law.ranges.tolist()
+    return cert
+
+
+def certify_config(config, *, name: str = "flc_synth", **options) -> Certificate:
+    """The certificate of a controller config (:mod:`twmr_drake.control.configs`), not a name.
+
+    A :class:`~twmr_drake.control.configs.Linear` goes to :func:`certify_lqr` / :func:`certify_linear`;
+    a :class:`~twmr_drake.control.configs.Fuzzy` with vertex-matched outputs (no triple terms, see
+    :class:`~twmr_drake.analysis.roa.loop.RuleBaseLaw`) to :func:`certify_flc` with its gains, any
+    other to :func:`certify_rule_base`.  ``options`` as :func:`certify` (torque_limit, params,
+    degree, solver, rel_tol).  CertificateError for another config type or bad options.
+    """
+    options = {k: v for k, v in options.items() if v is not None or k == "torque_limit"}
+    try:
+        if isinstance(config, Linear):
+            if config.gains is None:
+                return certify_lqr(**options)
+            return certify_linear(config.gains, name=name, **options)
+        if not isinstance(config, Fuzzy):
+            raise CertificateError(
+                f"controller config {type(config).__name__}: only Linear and Fuzzy configs have "
+                "certificates"
+            )
+        if config.output_parameters is None:
+            return certify_flc(config.gains, config.ranges, name=name, **options)
+        law = RuleBaseLaw(config.output_parameters, config.ranges)
+        scale = max(1e-12, float(np.sum(np.abs(list(law.coefficients.values())))))
+        if law.triple_weight <= SEPARABLE_TOLERANCE * scale:
+            gains = [-law.coefficients[(j,)] / law.ranges[j] for j in range(4)]  # c_j = -k_j m_j
+            return certify_flc(gains, config.ranges, name=name, **options)
+        return certify_rule_base(config.output_parameters, config.ranges, name=name, **options)
+    except ValueError as err:
+        if isinstance(err, TwmrError):
+            raise
+        raise CertificateError(str(err)) from None

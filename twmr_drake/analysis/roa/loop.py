@@ -27,7 +27,7 @@ import numpy as np
 
 from twmr_drake.control.controllers.linear import linear_law
 from twmr_drake.control.loop_rules import SampledLoopRules, saturate
-from twmr_drake.control.rulebase import FuzzyRuleBase
+from twmr_drake.control.rulebase import RULE_LABELS, FuzzyRuleBase, rule_outputs
 from twmr_drake.model import dynamics
 from twmr_drake.model.paper import PAPER_RANGES
 from twmr_drake.model.params import TwmrParams
@@ -35,6 +35,7 @@ from twmr_drake.model.params import TwmrParams
 __all__ = [
     "LinearLaw",
     "FuzzyLaw",
+    "RuleBaseLaw",
     "LockedWheelLaw",
     "GROUND_CONTACT_ANGLE",
     "closed_loop_derivatives",
@@ -48,6 +49,9 @@ __all__ = [
 #: |θ| [rad] at which the body reaches the ground: the certificate checks count a trajectory beyond
 #: it as fallen (and freeze it).  Not a scenario's ``fall_angle_deg``, which ends a run earlier.
 GROUND_CONTACT_ANGLE = math.pi / 2
+
+#: The triple subsets of the four inputs: the odd products beyond the linear ones in a rule base.
+_TRIPLES = ((0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3))
 
 
 def _vector(value, name: str) -> np.ndarray:
@@ -173,6 +177,105 @@ class FuzzyLaw:
             "ranges": self.ranges.tolist(),
             "output_parameters": self._rule_base.output_parameters.tolist(),
             "law": "16-rule T-S weighted average (6), vertex-matched outputs (Section IV-B)",
+        }
+
+
+@dataclass(frozen=True)
+class RuleBaseLaw:
+    """The T–S fuzzy controller (5)–(6) with any output parameters n₁..n₈ (a searched rule base).
+
+    With μ_P(e_j) = (1 + s_j)/2, μ_N = (1 − s_j)/2 and s_j = S(e_j/m_j), S(z) = 2z − z|z| on
+    |z| ≤ 1 (the S-shaped membership (5)), the weighted average (6) (Σμ = 1) expands into
+    u = Σ_A c_A Π_{j∈A} s_j over the subsets A of the four inputs, c_A = mean_i τ_i Π_{j∈A} σ_ij
+    (σ_ij the labels of Table I).  The skew symmetry τ_{17−i} = −τ_i leaves the four single and the
+    four triple subsets: on each orthant of the box |e_j| ≤ m_j the law is a polynomial of degree 6
+    (degree 2 for vertex-matched outputs, whose triple coefficients vanish: :class:`FuzzyLaw`).
+    :meth:`torque` evaluates the rule base itself.
+
+    Parameters
+    ----------
+    output_parameters : array_like, shape (8,)
+        n₁..n₈ [N·m].
+    ranges : array_like, shape (4,)
+        m = [m₁ m, m₂ m/s, m₃ rad, m₄ rad/s].
+    """
+
+    output_parameters: np.ndarray
+    ranges: np.ndarray = field(default=PAPER_RANGES)
+
+    def __post_init__(self):
+        m = _vector(self.ranges, "ranges")
+        if np.any(m <= 0):
+            raise ValueError(f"ranges must be > 0, got {m.tolist()}")
+        rb = FuzzyRuleBase(np.asarray(self.output_parameters, dtype=float), m)
+        object.__setattr__(self, "ranges", m)
+        object.__setattr__(self, "output_parameters", np.array(rb.output_parameters))
+        object.__setattr__(self, "_rule_base", rb)
+        tau = rule_outputs(rb.output_parameters)
+        subsets = [(j,) for j in range(4)] + [a for a in _TRIPLES]
+        coef = {a: float(np.mean(tau * np.prod(RULE_LABELS[:, list(a)], axis=1))) for a in subsets}
+        object.__setattr__(self, "coefficients", coef)
+
+    @property
+    def rule_base(self) -> FuzzyRuleBase:
+        return self._rule_base
+
+    @property
+    def linear_gains(self) -> np.ndarray:
+        """The gain of the linearization at the origin (u = −kᵀx): k_j = −2c_j/m_j."""
+        return np.array([-2.0 * self.coefficients[(j,)] / self.ranges[j] for j in range(4)])
+
+    @property
+    def triple_weight(self) -> float:
+        """Σ|c_A| over the triple subsets [N·m]: 0 for a vertex-matched rule base."""
+        return float(sum(abs(self.coefficients[a]) for a in _TRIPLES))
+
+    def torque(self, states: np.ndarray) -> np.ndarray:
+        """u_flc [N·m] of the rule base (6) for float states (N, 4) (e = x: regulation to 0)."""
+        return self._rule_base.torque(np.asarray(states, dtype=float))
+
+    def polynomial_torque(self, states: np.ndarray) -> np.ndarray:
+        """The expansion Σ_A c_A Π s_j (class docstring), for checks."""
+        z = np.asarray(states, dtype=float) / self.ranges
+        s = np.where(np.abs(z) <= 1.0, 2.0 * z - z * np.abs(z), np.sign(z))
+        return sum(c * np.prod(s[..., list(a)], axis=-1) for a, c in self.coefficients.items())
+
+    def torque_bound(self, half_widths) -> float:
+        """A bound on |u_flc| over the box |e_j| ≤ half_widths_j [N·m]: Σ_A |c_A| Π S(min(h_j/m_j,
+        1)) (each |s_j| ≤ S(h_j/m_j))."""
+        z = np.minimum(np.asarray(half_widths, dtype=float) / self.ranges, 1.0)
+        s = 2.0 * z - z * z
+        return float(sum(abs(c) * np.prod(s[list(a)]) for a, c in self.coefficients.items()))
+
+    def pieces(self):
+        """The 8 orthant polynomials with e₁ ≥ 0 (u is odd: the other 8 follow by symmetry), as
+        (constraints, law) like :meth:`FuzzyLaw.pieces`."""
+        m = [float(v) for v in self.ranges]
+        coef = dict(self.coefficients)
+        out = []
+        for bits in range(8):
+            signs = (1, 1 if bits & 1 else -1, 1 if bits & 2 else -1, 1 if bits & 4 else -1)
+
+            def law(x, signs=signs):
+                s = [2.0 * x[j] / m[j] - signs[j] * x[j] * x[j] / (m[j] * m[j]) for j in range(4)]
+                total = 0.0
+                for a, c in coef.items():
+                    term = c
+                    for j in a:
+                        term = term * s[j]
+                    total = total + term
+                return total
+
+            out.append((tuple((signs[j], j) for j in range(4)), law))
+        return out
+
+    def to_dict(self) -> dict:
+        return {
+            "type": "rule_base",
+            "output_parameters": self.output_parameters.tolist(),
+            "ranges": self.ranges.tolist(),
+            "linear_gains": self.linear_gains.tolist(),
+            "law": "16-rule T-S weighted average (6), output parameters n1..n8 as given",
         }
 
 

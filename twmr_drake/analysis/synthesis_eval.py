@@ -1,0 +1,656 @@
+"""Validation, comparison and certificates of a fuzzy controller found by a search (issue 14).
+
+A search (:mod:`twmr_drake.analysis.synthesis`) picks the rule outputs n₁..n₈ and ranges m₁..m₄ of
+a T–S fuzzy controller (:class:`twmr_drake.control.configs.Fuzzy`) on the batch evaluator.  This
+module judges any such config on what the search did not see, beside the paper's FLC, the linear
+k, 2k, the LQR and the FTPC (:data:`BASELINES`, names of :mod:`twmr_drake.control.registry`):
+
+* :func:`validate` re-simulates every controller in the Drake diagram
+  (:func:`twmr_drake.sim.runner.simulate`) under each profile — the hardware one over several
+  sensor-noise seeds, metrics only — on
+
+  - **held-out initial states**: :func:`held_out_states`, uniform in the box of
+    :func:`held_out_box`, from their own random stream (:data:`HELD_OUT_STREAM`), so they are not a
+    search's ``default_rng(seed)`` draws; the settled fraction uses the batch evaluator's rule
+    (:func:`twmr_drake.analysis.batch.classify_result`);
+  - **push tolerance**: the largest impulse F·Δt of a :data:`PUSH_DURATION` pulse at
+    :data:`PUSH_START` (from rest) after which the loop is upright and balanced (|θ − θ_r| ≤
+    ``SETTLE_BAND_THETA`` over the final ``SETTLE_HOLD``; the wheel may still be on its way back),
+    by doubling from ``sim.push.INITIAL_FORCE`` and bisection up to ``sim.push.MAX_FORCE``
+    (recovery is taken to be monotone in the force);
+  - **tracking** with the modified reference (15) (the ``setpoint_modified`` task of
+    :mod:`twmr_drake.analysis.compare`, x_d = 1.5 m): the time the wheel first comes within
+    ``SETTLE_BAND_X`` of x_d and its backward motion on the way;
+
+  and gathers, per run, the evidence for why a controller loses: the time its command sits at the
+  drive's torque limit and its wheel at the speed limit (the headline table's rule,
+  ``analysis.headline.SATURATED_AT``) while it still balances.  :func:`validation_sentences` turns
+  the table into plain sentences (where the synthesized FLC wins, where it loses, and why).
+* :func:`roa_slices` maps each controller's settled region on a slice of the state space (nominal,
+  batch evaluator).
+* :func:`certify_config` asks the SOS machinery (:mod:`twmr_drake.analysis.roa`) for a certified
+  region of the continuous loop of a config, with the torque limit where it can, and says why when
+  there is none; :func:`certificate_table` puts it beside the paper's FLC and the LQR.
+
+What the defaults cost (Drake runs of about 0.12 s nominal, 0.45 s hardware for 10 s simulated,
+2.5× that for the 25 s tracking run): 6 controllers × (16 states + ~10 push trials + 1 tracking
+run) × (1 nominal + 5 hardware seeds) ≈ 1000 runs, about 6 CPU-minutes; ``n_states``,
+``seeds``, ``push_trials`` and the profiles bound it, and ``workers`` spreads it over processes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import statistics
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from twmr_drake.analysis.batch import (
+    FELL,
+    OUTCOMES,
+    SETTLED,
+    classify_result,
+    regulation_scenario,
+)
+from twmr_drake.analysis.compare import task_scenario
+from twmr_drake.analysis.headline import BALANCING_TILT, SATURATED_AT
+from twmr_drake.analysis.pool import process_map
+from twmr_drake.analysis.roa import certificates
+from twmr_drake.analysis.roa.sampled import grid_map, slice_axes
+from twmr_drake.analysis.verdicts import profile_config
+from twmr_drake.control.configs import Fuzzy
+from twmr_drake.control.registry import ALL_CONTROLLER_NAMES, controller_config
+from twmr_drake.errors import CertificateError, TwmrError
+from twmr_drake.scenarios import Push, Scenario, validate_scenario
+from twmr_drake.sim.metrics import SETTLE_BAND_THETA, SETTLE_BAND_X, SETTLE_HOLD, target_position
+from twmr_drake.sim.push import FORCE_RESOLUTION, INITIAL_FORCE, MAX_FORCE
+from twmr_drake.sim.runner import simulate
+
+try:  # synth's search module (issue 14, part 1) may not be on this branch yet: its box wins
+    from twmr_drake.analysis import synthesis as _synthesis
+except ImportError:  # pragma: no cover - depends on the merge
+    _synthesis = None
+
+__all__ = [
+    "BASELINES",
+    "PROFILES",
+    "HELD_OUT_BOX_HALF_WIDTHS",
+    "HELD_OUT_STREAM",
+    "PUSH_START",
+    "PUSH_DURATION",
+    "REGULATION_DURATION",
+    "TRACKING_TASK",
+    "held_out_box",
+    "held_out_states",
+    "controller_set",
+    "validate",
+    "validation_sentences",
+    "validation_markdown",
+    "roa_slices",
+    "certify_config",
+    "certificate_table",
+]
+
+#: The compared controllers (control/registry.py names), beside the synthesized ones.
+BASELINES = ("flc", "linear_k", "linear_2k", "lqr", "ftpc")
+#: The default profiles: the paper's model and the hardware one (hardware/profiles/).
+PROFILES = ("nominal", "hardware")
+#: Half-widths [m, m/s, rad, rad/s] of the held-out box, centred on the upright origin, used when the
+#: search module defines no ``ROA_BOX_HALF_WIDTHS``: in it the LQR and the FTPC settle from every
+#: state and the paper's FLC from almost none (nominal batch evaluator), so a search has room.
+HELD_OUT_BOX_HALF_WIDTHS = (0.3, 0.3, 0.2, 0.5)
+#: Spawn key of the held-out stream: SeedSequence(seed, spawn_key=(14,)) (issue 14) is a stream
+#: independent of default_rng(seed), which the searches draw from.
+HELD_OUT_STREAM = 14
+#: The push of the push-tolerance runs: start [s] (from rest) and pulse length [s].
+PUSH_START = 1.0
+PUSH_DURATION = Push.duration
+#: Simulated time of a held-out or push run [s] (the batch evaluator's ten-second loops).
+REGULATION_DURATION = 10.0
+#: The compare task whose reference is (15).
+TRACKING_TASK = "setpoint_modified"
+#: Samples kept per tracking curve (every n-th controller sample).
+_CURVE_STRIDE = 5
+
+
+# ------------------------------------------------------------------------------ states and controllers
+def held_out_box() -> tuple[np.ndarray, np.ndarray]:
+    """(low, high) [m, m/s, rad, rad/s]: ± the search's ``ROA_BOX_HALF_WIDTHS`` if its module has
+    one, else ± :data:`HELD_OUT_BOX_HALF_WIDTHS`."""
+    hw = getattr(_synthesis, "ROA_BOX_HALF_WIDTHS", None) or HELD_OUT_BOX_HALF_WIDTHS
+    hw = np.asarray(hw, dtype=float).reshape(4)
+    return -hw, hw
+
+
+def held_out_states(n: int, seed: int = 0, box=None) -> np.ndarray:
+    """n initial states (n, 4) uniform in ``box`` = (low, high) (default :func:`held_out_box`) from
+    the held-out stream SeedSequence(seed, spawn_key=(:data:`HELD_OUT_STREAM`,))."""
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"n_states must be a positive integer, got {n!r}")
+    lo, hi = held_out_box() if box is None else (np.asarray(b, float).reshape(4) for b in box)
+    if np.any(hi < lo):
+        raise ValueError(f"box: high {hi.tolist()} must be >= low {lo.tolist()}")
+    rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(HELD_OUT_STREAM,)))
+    return lo + (hi - lo) * rng.random((int(n), 4))
+
+
+def controller_set(configs, baselines: Sequence[str] = BASELINES) -> dict:
+    """{name: config}: the given configs first, then the baselines.
+
+    ``configs``: a mapping name → config (a :class:`~twmr_drake.control.configs.Fuzzy` or any
+    controller config), one Fuzzy (named ``flc_synth``), a sequence of them (``flc_synth_1``, …)
+    or registry names (str).
+    """
+    if isinstance(configs, Mapping):
+        named = dict(configs)
+    elif isinstance(configs, (Fuzzy, str)):
+        named = {configs if isinstance(configs, str) else "flc_synth": configs}
+    else:
+        items = list(configs)
+        named = {
+            (c if isinstance(c, str) else f"flc_synth_{i + 1}" if len(items) > 1 else "flc_synth"): c
+            for i, c in enumerate(items)
+        }
+    out = {}
+    for name, c in list(named.items()) + [(b, b) for b in baselines if b not in named]:
+        if isinstance(c, str):
+            if c not in ALL_CONTROLLER_NAMES:
+                raise ValueError(
+                    f"controller {c!r}: unknown; known: {', '.join(ALL_CONTROLLER_NAMES)}"
+                )
+            c = controller_config(c)
+        out[str(name)] = c
+    return out
+
+
+def _regulation(name: str, config, *, push: Push | None = None) -> Scenario:
+    base = regulation_scenario("lqr", duration=REGULATION_DURATION, push=push)
+    return validate_scenario(dataclasses.replace(base, controller=config, name=f"validate_{name}"))
+
+
+def _tracking(name: str, config) -> Scenario:
+    base = task_scenario(TRACKING_TASK, "lqr")
+    return validate_scenario(dataclasses.replace(base, controller=config, name=f"track_{name}"))
+
+
+def _noise_seeds(profile: str, seeds: int) -> list[int]:
+    # The nominal model has no noise: one run.  Noise seeds 0..seeds-1 (Scenario.seed is 0).
+    return [0] if profile == "nominal" else list(range(int(seeds)))
+
+
+# ---------------------------------------------------------------------------------------- the runs
+def _limit_times(result, hw) -> tuple[float | None, float | None]:
+    """Seconds with the command at ≥ SATURATED_AT of the torque limit and the relative wheel speed
+    r(ẋ/r − θ̇) at ≥ SATURATED_AT of the no-load speed, while |θ| < BALANCING_TILT (before the
+    tilt first passes it); None where the profile has no such limit."""
+    T = result.scenario.controller_period
+    over = np.flatnonzero(np.abs(result.state[:, 2]) > BALANCING_TILT)
+    n = int(over[0]) if len(over) else len(result.t)
+    sat = speed = None
+    if hw.actuation:
+        limit = hw.motor.torque_limit
+        if limit is not None:
+            sat = float(np.sum(np.abs(result.torque[:n]) >= SATURATED_AT * limit) * T)
+        if hw.motor.limit_voltage:
+            r = result.scenario.plant.params.wheel_radius
+            relative = result.state[:n, 1] - r * result.state[:n, 3]
+            v0 = hw.motor.no_load_wheel_speed(r)
+            speed = float(np.sum(np.abs(relative) >= SATURATED_AT * v0) * T)
+    return sat, speed
+
+
+def _balanced(result) -> bool:
+    """Upright and within SETTLE_BAND_THETA of θ_r over the final SETTLE_HOLD (the push rule)."""
+    if result.status == "fell" or len(result.t) < 2:
+        return False
+    tail = result.t >= result.t[-1] - SETTLE_HOLD - 1e-9
+    e = result.state[tail, 2] - result.reference[tail, 2]
+    return bool(np.all(np.abs(e) <= SETTLE_BAND_THETA))
+
+
+def _run_states(task: dict) -> dict:
+    """Worker: the held-out states of one controller, profile and noise seed (metrics only)."""
+    hw = profile_config(task["profile"])
+    s = _regulation(task["name"], task["config"])
+    codes, sat, speed = [], [], []
+    for x0 in task["states"]:
+        sk = dataclasses.replace(s, initial_state=[float(v) for v in x0])
+        r = simulate(sk, hardware=hw, seed=task["seed"], compute_metrics=False)
+        codes.append(OUTCOMES.index(classify_result(r)[0]))
+        a, b = _limit_times(r, hw)
+        sat.append(a)
+        speed.append(b)
+    return {"codes": codes, "saturation_time": sat, "speed_limit_time": speed}
+
+
+def _run_push(task: dict) -> dict:
+    """Worker: the push tolerance [N·s] of one controller, profile and seed (doubling, bisection)."""
+    hw = profile_config(task["profile"])
+    trials = []
+
+    def recovered(force: float) -> bool:
+        push = Push(start=PUSH_START, force=float(force), duration=PUSH_DURATION)
+        r = simulate(
+            _regulation(task["name"], task["config"], push=push),
+            hardware=hw,
+            seed=task["seed"],
+            compute_metrics=False,
+        )
+        ok = _balanced(r)
+        trials.append((float(force), ok))
+        return ok
+
+    budget = int(task["trials"])
+    if not recovered(0.0):
+        return {"force": 0.0, "impulse": 0.0, "bracket": [0.0, 0.0], "trials": trials}
+    lo, hi, force = 0.0, None, INITIAL_FORCE
+    while len(trials) < budget:  # bracket by doubling up to MAX_FORCE
+        if not recovered(force):
+            hi = force
+            break
+        lo = force
+        if force >= MAX_FORCE:
+            hi = force  # recovers from the largest push tried: a lower bound
+            break
+        force = min(2.0 * force, MAX_FORCE)
+    hi = force if hi is None else hi
+    while len(trials) < budget and hi - lo > FORCE_RESOLUTION:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if recovered(mid) else (lo, mid)
+    return {
+        "force": lo,
+        "impulse": lo * PUSH_DURATION,
+        "bracket": [lo, hi],
+        "trials": trials,
+    }
+
+
+def _run_tracking(task: dict) -> dict:
+    """Worker: reference (15) with one controller, profile and seed: reach time, backward motion."""
+    hw = profile_config(task["profile"])
+    r = simulate(_tracking(task["name"], task["config"]), hardware=hw, seed=task["seed"])
+    sat, speed = _limit_times(r, hw)
+    fell = r.status == "fell"
+    k = r.metrics
+    return {
+        "fell": fell,
+        "reach_time": None if fell else k.get("reach_time"),
+        "backward_motion": k.get("backward_motion"),
+        "settled": classify_result(r)[0] == OUTCOMES[SETTLED],
+        "target": target_position(r.scenario),
+        "saturation_time": sat,
+        "speed_limit_time": speed,
+        "t": r.t[::_CURVE_STRIDE].tolist(),
+        "x": r.state[::_CURVE_STRIDE, 0].tolist(),
+    }
+
+
+def _run(task: dict) -> dict:
+    return {"states": _run_states, "push": _run_push, "tracking": _run_tracking}[task["kind"]](task)
+
+
+# ---------------------------------------------------------------------------------------- validate
+def _mean(values) -> float | None:
+    v = [float(x) for x in values if x is not None]
+    return statistics.fmean(v) if v else None
+
+
+def _median(values) -> float | None:
+    v = [float(x) for x in values if x is not None]
+    return float(statistics.median(v)) if v else None
+
+
+def validate(
+    configs,
+    *,
+    profiles: Sequence[str] = PROFILES,
+    seeds: int = 5,
+    n_states: int = 16,
+    seed: int = 0,
+    baselines: Sequence[str] = BASELINES,
+    box=None,
+    push: bool = True,
+    push_trials: int = 10,
+    tracking: bool = True,
+    workers: int = 2,
+) -> dict:
+    """Re-simulate the controllers in the Drake diagram on held-out states, pushes and reference
+    (15).
+
+    Parameters
+    ----------
+    configs
+        The controllers to judge (:func:`controller_set`: a mapping name → config, one Fuzzy, a
+        list, or registry names); the ``baselines`` run beside them on the same states.
+    profiles : sequence of str
+        Model profiles (``nominal``, ``hardware`` or a profile file).
+    seeds : int
+        Sensor-noise seeds per noisy profile (≥ 1; the nominal profile runs once).
+    n_states : int
+        Held-out initial states (:func:`held_out_states` with ``seed`` and ``box``).
+    push, tracking : bool
+        Also measure the push tolerance (at most ``push_trials`` runs each) and the tracking.
+    workers : int
+        Processes (:func:`twmr_drake.analysis.pool.process_map`; 1: this process, same results).
+
+    Returns
+    -------
+    dict
+        JSON-ready: ``controllers``, ``profiles``, ``seeds`` (per profile), ``box``, ``states``,
+        ``rows`` (one per controller and profile: ``settled_fraction``, ``seed_fractions``,
+        ``fell_fraction``, ``push_tolerance`` [N·s, median over seeds], ``push_tolerance_seeds``,
+        ``tracking_time`` [s, median; None if it never reached x_d], ``tracking_times``,
+        ``backward_motion`` [m, max], ``saturation_time`` and ``speed_limit_time`` [s, mean per
+        held-out run; None without that limit]), ``outcomes`` ({controller: {profile: [[code per
+        state] per seed]}}, codes index ``analysis.batch.OUTCOMES``), ``push_trials`` and
+        ``tracking_curves`` ({controller: {profile: {t, x}}} of the first seed), ``sentences``.
+    """
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+        raise ValueError(f"seeds must be a positive integer, got {seeds!r}")
+    if isinstance(push_trials, bool) or not isinstance(push_trials, int) or push_trials < 2:
+        raise ValueError(f"push_trials must be an integer >= 2, got {push_trials!r}")
+    controllers = controller_set(configs, baselines)
+    states = held_out_states(n_states, seed, box)
+    lo, hi = held_out_box() if box is None else box
+    tasks = []
+    for name, config in controllers.items():
+        for profile in profiles:
+            for s in _noise_seeds(profile, seeds):
+                common = dict(name=name, config=config, profile=profile, seed=s)
+                tasks.append(dict(common, kind="states", states=states))
+                if push:
+                    tasks.append(dict(common, kind="push", trials=push_trials))
+                if tracking:
+                    tasks.append(dict(common, kind="tracking"))
+    results = list(process_map(_run, tasks, workers))
+    by = {}
+    for task, res in zip(tasks, results, strict=True):
+        by.setdefault((task["name"], task["profile"], task["kind"]), []).append(res)
+
+    rows, outcomes, pushes, curves = [], {}, {}, {}
+    for name in controllers:
+        for profile in profiles:
+            st = by[(name, profile, "states")]
+            codes = np.array([r["codes"] for r in st], dtype=int)  # (seeds, states)
+            outcomes.setdefault(name, {})[profile] = codes.tolist()
+            row = {
+                "controller": name,
+                "profile": profile,
+                "n_states": int(codes.shape[1]),
+                "n_seeds": int(codes.shape[0]),
+                "settled_fraction": float(np.mean(codes == SETTLED)),
+                "seed_fractions": [float(f) for f in np.mean(codes == SETTLED, axis=1)],
+                "fell_fraction": float(np.mean(codes == FELL)),
+                "saturation_time": _mean(v for r in st for v in r["saturation_time"]),
+                "speed_limit_time": _mean(v for r in st for v in r["speed_limit_time"]),
+            }
+            if push:
+                pr = by[(name, profile, "push")]
+                row["push_tolerance_seeds"] = [p["impulse"] for p in pr]
+                row["push_tolerance"] = _median(row["push_tolerance_seeds"])
+                pushes.setdefault(name, {})[profile] = [p["trials"] for p in pr]
+            if tracking:
+                tr = by[(name, profile, "tracking")]
+                row["tracking_times"] = [t["reach_time"] for t in tr]
+                reached = [t for t in row["tracking_times"] if t is not None]
+                row["tracking_time"] = _median(reached) if len(reached) == len(tr) else None
+                row["tracking_reached"] = len(reached) / len(tr)
+                row["backward_motion"] = max(float(t["backward_motion"] or 0.0) for t in tr)
+                row["tracking_saturation_time"] = _mean(t["saturation_time"] for t in tr)
+                row["tracking_speed_limit_time"] = _mean(t["speed_limit_time"] for t in tr)
+                curves.setdefault(name, {})[profile] = {"t": tr[0]["t"], "x": tr[0]["x"]}
+            rows.append(row)
+    synthesized = [n for n in controllers if n not in baselines]
+    out = {
+        "controllers": list(controllers),
+        "synthesized": synthesized,
+        "configs": {n: dataclasses.asdict(c) for n, c in controllers.items()},
+        "profiles": list(profiles),
+        "seeds": {p: _noise_seeds(p, seeds) for p in profiles},
+        "seed": int(seed),
+        "box": {"low": np.asarray(lo, float).tolist(), "high": np.asarray(hi, float).tolist()},
+        "states": states.tolist(),
+        "push": {"start": PUSH_START, "duration": PUSH_DURATION, "trials": int(push_trials)},
+        "tracking_task": TRACKING_TASK,
+        "rows": rows,
+        "outcomes": outcomes,
+        "push_trials": pushes,
+        "tracking_curves": curves,
+    }
+    out["sentences"] = validation_sentences(out)
+    return out
+
+
+# ---------------------------------------------------------------------------------------- sentences
+_METRICS = (  # key, words, larger is better, format
+    ("settled_fraction", "settles from", True, "{:.0%} of the held-out states"),
+    ("push_tolerance", "recovers from pushes up to", True, "{:.2f} N*s"),
+    ("tracking_time", "reaches x_d along reference (15) in", False, "{:.2f} s"),
+)
+
+
+def _fmt(fmt: str, v) -> str:
+    return "never" if v is None else fmt.format(v)
+
+
+def _better(a, b, larger: bool) -> int:
+    """+1 if a beats b, −1 if b beats a, 0 for a tie (within 5 % or both None)."""
+    if a is None and b is None:
+        return 0
+    if b is None:
+        return 1 if not larger or a > 0 else 0
+    if a is None:
+        return -1 if not larger or b > 0 else 0
+    if math.isclose(a, b, rel_tol=0.05, abs_tol=1e-9):
+        return 0
+    return 1 if (a > b) == larger else -1
+
+
+def validation_sentences(result: dict) -> list[str]:
+    """Plain sentences from a :func:`validate` table: per synthesized controller and profile, where
+    it wins, where it loses, and the evidence for why (falls against slow convergence, time at the
+    torque and speed limits)."""
+    rows = {(r["controller"], r["profile"]): r for r in result["rows"]}
+    base = [c for c in result["controllers"] if c not in result["synthesized"]]
+    out = []
+    for name in result["synthesized"]:
+        for profile in result["profiles"]:
+            me = rows[(name, profile)]
+            for key, words, larger, fmt in _METRICS:
+                if key not in me:
+                    continue
+                wins = [b for b in base if _better(me[key], rows[(b, profile)][key], larger) > 0]
+                loses = [b for b in base if _better(me[key], rows[(b, profile)][key], larger) < 0]
+                text = f"{profile}: {name} {words} {_fmt(fmt, me[key])}"
+                if wins:
+                    text += "; it wins against " + ", ".join(
+                        f"{b} ({_fmt(fmt, rows[(b, profile)][key])})" for b in wins
+                    )
+                if loses:
+                    text += "; it loses against " + ", ".join(
+                        f"{b} ({_fmt(fmt, rows[(b, profile)][key])})" for b in loses
+                    )
+                if not wins and not loses:
+                    text += "; a tie with every baseline"
+                out.append(text + ".")
+            out.append(_why(name, profile, me, [rows[(b, profile)] for b in base]))
+    return out
+
+
+def _why(name: str, profile: str, me: dict, others: list[dict]) -> str:
+    unsettled = 1.0 - me["settled_fraction"]
+    text = f"{profile}: why — of {name}'s held-out runs {me['fell_fraction']:.0%} fall and "
+    text += f"{max(0.0, unsettled - me['fell_fraction']):.0%} stay upright but unsettled after "
+    text += f"{REGULATION_DURATION:g} s"
+    if me["saturation_time"] is None and me["speed_limit_time"] is None:
+        return text + " (this profile has no torque or speed limit)."
+    parts = []
+    for key, what in (("saturation_time", "torque"), ("speed_limit_time", "speed")):
+        if me[key] is None:
+            continue
+        ref = [o[key] for o in others if o[key] is not None]
+        mean_other = statistics.fmean(ref) if ref else None
+        p = f"{me[key]:.2f} s per run at the {what} limit"
+        if mean_other is not None:
+            p += f" (baselines' mean {mean_other:.2f} s)"
+        parts.append(p)
+    return text + "; while balancing it spends " + " and ".join(parts) + "."
+
+
+def validation_markdown(result: dict) -> str:
+    """The :func:`validate` table as markdown, then its sentences."""
+    has_push = any("push_tolerance" in r for r in result["rows"])
+    has_track = any("tracking_time" in r for r in result["rows"])
+    head = ["controller", "profile", "settled (seeds)", "fell"]
+    head += ["push tolerance [N*s]"] if has_push else []
+    head += ["reach x_d, ref. (15) [s]", "backward [m]"] if has_track else []
+    head += ["at torque limit [s]", "at speed limit [s]"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+
+    def f(v, fmt="{:.2f}"):
+        return "—" if v is None else fmt.format(v)
+
+    for r in result["rows"]:
+        seedf = "/".join(f"{v:.2f}" for v in r["seed_fractions"])
+        cells = [r["controller"], r["profile"], f"{r['settled_fraction']:.2f} ({seedf})"]
+        cells.append(f"{r['fell_fraction']:.2f}")
+        if has_push:
+            cells.append(f(r.get("push_tolerance")))
+        if has_track:
+            cells += [f(r.get("tracking_time")), f(r.get("backward_motion"), "{:.3f}")]
+        cells += [f(r["saturation_time"]), f(r["speed_limit_time"])]
+        lines.append("| " + " | ".join(cells) + " |")
+    n = len(result["states"])
+    lo, hi = result["box"]["low"], result["box"]["high"]
+    lines += [
+        "",
+        f"{n} held-out initial states uniform in [{', '.join(f'{a:g}' for a in lo)}] x "
+        f"[{', '.join(f'{b:g}' for b in hi)}] (x m, xdot m/s, theta rad, thetadot rad/s), "
+        f"held-out stream {HELD_OUT_STREAM}, seed {result['seed']}; Drake diagram runs of "
+        f"{REGULATION_DURATION:g} s.",
+        "",
+    ]
+    lines += [f"- {s}" for s in result["sentences"]]
+    return "\n".join(lines) + "\n"
+
+
+# ---------------------------------------------------------------------------------------- ROA slices
+def roa_slices(
+    configs,
+    *,
+    slice_name: str = "theta_thetadot",
+    n: int = 31,
+    extent: float = 3.0,
+    baselines: Sequence[str] = BASELINES,
+    box=None,
+    pool=None,
+) -> dict:
+    """{controller: RoaMap} of each controller's settled region on one slice (nominal model, batch
+    evaluator, :func:`twmr_drake.analysis.roa.sampled.grid_map`), on a common n × n grid of ±
+    ``extent`` × the held-out box's half-widths."""
+    controllers = controller_set(configs, baselines)
+    lo, hi = held_out_box() if box is None else (np.asarray(b, float) for b in box)
+    i, j = slice_axes(slice_name)
+    half = extent * 0.5 * (np.asarray(hi) - np.asarray(lo))
+    ranges = [(-half[i], half[i]), (-half[j], half[j])]
+    return {
+        name: grid_map(
+            name, slice_name, n=n, ranges=ranges, scenario=_regulation(name, config), pool=pool
+        )
+        for name, config in controllers.items()
+    }
+
+
+# ---------------------------------------------------------------------------------------- certificates
+def certify_config(
+    config,
+    *,
+    name: str = "flc_synth",
+    torque_limit: float | None = None,
+    degree: int | None = None,
+    solver: str = "csdp",
+    rel_tol: float = 0.02,
+) -> dict:
+    """The SOS certificate of a controller config's continuous loop, or why there is none.
+
+    A :class:`~twmr_drake.control.configs.Fuzzy` config goes to
+    :func:`twmr_drake.analysis.roa.certificates.certify_fuzzy_config` (any n₁..n₈ and m), a linear
+    one to the linear certificates; a registry name (str) to
+    :func:`~twmr_drake.analysis.roa.certificates.certify`.
+
+    Returns
+    -------
+    dict
+        ``controller``, ``torque_limit``, ``rho`` (None without a certificate), ``theta_range``
+        [rad] (the largest |θ| in the certified set), ``theta0_pure_tilt`` [rad] (the largest
+        initial tilt from rest it contains), ``limited_by``, ``status``, ``reason`` (None, or one
+        line: the solver status, or the box the polynomial form of the law holds in),
+        ``certificate`` (:meth:`Certificate.to_dict` or None).
+    """
+    out = {"controller": name, "torque_limit": torque_limit, "rho": None, "theta_range": None}
+    out.update(theta0_pure_tilt=None, limited_by=None, status=None, reason=None, certificate=None)
+    try:
+        if isinstance(config, str):
+            if config in certificates.UNAVAILABLE:
+                out.update(status="unavailable", reason=certificates.UNAVAILABLE[config])
+                return out
+            cert = certificates.certify(
+                config, torque_limit=torque_limit, degree=degree, solver=solver, rel_tol=rel_tol
+            )
+        else:
+            kw = dict(torque_limit=torque_limit, solver=solver, rel_tol=rel_tol)
+            if degree is not None:
+                kw["degree"] = int(degree)
+            cert = certificates.certify_config(config, name=name, **kw)
+    except (CertificateError, KeyError) as err:
+        out.update(status="refused", reason=str(err).strip("'\""))
+        return out
+    except TwmrError as err:  # pragma: no cover - any other typed error of the SOS layer
+        out.update(status="error", reason=str(err))
+        return out
+    d = cert.details
+    out.update(
+        status=cert.status,
+        limited_by=d.get("limited_by"),
+        certificate=cert.to_dict(),
+    )
+    if cert.rho > 0:
+        out.update(
+            rho=cert.rho, theta_range=d.get("theta_max"), theta0_pure_tilt=d.get("theta0_pure_tilt")
+        )
+    else:
+        out["reason"] = _no_certificate_reason(cert)
+    return out
+
+
+def _no_certificate_reason(cert) -> str:
+    d = cert.details
+    caps = {k: d.get(f"rho_{k}") for k in ("box", "torque", "theta_cap", "ray")}
+    text = f"no certificate: solver status '{cert.status}' at every level tried"
+    if caps["ray"] is not None and caps["ray"] <= 0:
+        text += "; V-dot is not negative on sampled rays arbitrarily close to the origin (the "
+        text += "linearization with this V does not decrease)"
+    if d.get("box_half_widths") is not None:
+        text += "; the law is polynomial only in the box |e_j| <= m_j = "
+        text += ", ".join(f"{v:.3g}" for v in d["box_half_widths"])
+    return text
+
+
+def certificate_table(
+    configs,
+    *,
+    torque_limit: float | None = None,
+    include: Sequence[str] = ("flc", "lqr"),
+    **options,
+) -> list[dict]:
+    """:func:`certify_config` of each config, then of the registry controllers ``include``,
+    each without and (if ``torque_limit``) with the torque limit [N·m]."""
+    controllers = controller_set(configs, ())
+    rows = []
+    limits = [None] + ([torque_limit] if torque_limit is not None else [])
+    for name, config in list(controllers.items()) + [(c, c) for c in include]:
+        for lim in limits:
+            rows.append(certify_config(config, name=name, torque_limit=lim, **options))
+    return rows
