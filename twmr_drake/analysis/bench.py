@@ -21,6 +21,7 @@ Python model replayed at no cost (:func:`hardware_floor_rtf`) what remains is th
 speeding that model up, set by the C++ parts, the controller and the reference.
 """
 
+import dataclasses
 import time
 
 import numpy as np
@@ -36,8 +37,11 @@ from pydrake.systems.primitives import (
     ZeroOrderHold,
 )
 
+from twmr_drake.analysis import batch
 from twmr_drake.analysis.experiments import EXPERIMENTS, scenario_for
+from twmr_drake.analysis.synthesis_eval import held_out_box
 from twmr_drake.control.design import design_lqr
+from twmr_drake.control.registry import ALL_CONTROLLER_NAMES, controller_config
 from twmr_drake.hardware.system import load_profile
 from twmr_drake.model import dynamics
 from twmr_drake.model.paper import CONTROLLER_PERIOD
@@ -53,6 +57,9 @@ __all__ = [
     "profile_accuracy",
     "run_bench",
     "HARDWARE_TARGET_RTF",
+    "SEARCH_TARGET_LOOPS_PER_S",
+    "SEARCH_TARGET_RATIO",
+    "search_throughput",
 ]
 
 
@@ -229,4 +236,95 @@ def run_bench(
         "reference_rtf": references[DEFAULT_ACCURACY],
         "references": {f"{a:g}": r for a, r in references.items()},
         "experiments": rows,
+    }
+
+
+# ------------------------------------------------------------------------ the search's throughput
+#: What the fuzzy-controller search's evaluator is meant to reach (issue 14): ten-second closed
+#: loops per wall second, and the ratio to Drake's MonteCarloSimulation measured in the same run.
+SEARCH_TARGET_LOOPS_PER_S = 2000.0
+SEARCH_TARGET_RATIO = 10.0
+#: The search's controller in the registry (issue 14); the paper's FLC stands in until it exists.
+SEARCH_CONTROLLER = "flc_synth_roa"
+
+
+def search_throughput(
+    *,
+    samples: int = 20000,
+    montecarlo_samples: int = 40,
+    config=None,
+    torque_limit: float | None = None,
+    workers: int = 2,
+    seed: int = 0,
+    duration: float = 10.0,
+) -> dict:
+    """Ten-second closed loops of a fuzzy controller evaluated per second by the batch evaluator
+    (:class:`twmr_drake.analysis.batch.BatchLoop`, the loop the search evaluates), against Drake's
+    ``MonteCarloSimulation`` on the same scenario in the same run.
+
+    The scenario is a regulation (:func:`~twmr_drake.analysis.batch.regulation_scenario`) with
+    ``config`` (default: the registry's :data:`SEARCH_CONTROLLER` if registered, else the paper's
+    FLC) and
+    ``torque_limit`` [N·m] (default: the hardware profile's motor limit, the part of the motor
+    envelope a scenario carries); initial states uniform in the box of
+    :func:`twmr_drake.analysis.synthesis_eval.held_out_box` (the search's box), drawn from
+    ``default_rng(seed)``.  The batch side runs on a warmed
+    :class:`~twmr_drake.analysis.batch.BatchPool` of ``workers`` processes (1: this process); the
+    Drake side is ``batch._montecarlo`` (serial; the binding has no parallelism), and the batch
+    evaluator reruns its states so that ``outcomes_agree`` compares the two.
+
+    Returns
+    -------
+    dict
+        ``loops_per_s``, ``loops_per_cpu_s``, ``montecarlo_per_s``, ``ratio``,
+        ``target_loops_per_s``, ``target_ratio``, ``loops_met``, ``ratio_met``, ``outcomes_agree``,
+        ``samples``, ``montecarlo_samples``, ``workers``, ``duration``, ``torque_limit``,
+        ``batch_wall_s``, ``montecarlo_wall_s``, ``pool_startup_s``, ``batch_outcomes``,
+        ``fell_fraction`` (a fallen loop leaves the batch early, so the rate depends on it).
+    """
+    if config is None:  # the search's named controller once it is registered, else the paper's
+        config = controller_config(
+            SEARCH_CONTROLLER if SEARCH_CONTROLLER in ALL_CONTROLLER_NAMES else "flc"
+        )
+    if torque_limit is None:
+        torque_limit = load_profile("hardware").motor.torque_limit
+    base = batch.regulation_scenario("flc", duration=duration, torque_limit=torque_limit)
+    scenario = dataclasses.replace(base, controller=config, name="search_throughput")
+    lo, hi = held_out_box()
+    X = batch.sample_box(samples, lo, hi, np.random.default_rng(seed))
+    startup = 0.0
+    if workers > 1:
+        t0 = time.perf_counter()
+        with batch.BatchPool(workers) as pool:
+            pool.warm_up(scenario)
+            startup = time.perf_counter() - t0
+            fast = pool.simulate(scenario, X)
+    else:
+        fast = batch.batch_simulate(scenario, X)
+    states, codes, mc_wall, _ = batch._montecarlo(
+        scenario, montecarlo_samples, lo, hi, seed, batch.SettleCriteria()
+    )
+    check = batch.BatchLoop(scenario).simulate(states)
+    rate = samples / fast.wall_time
+    mc_rate = montecarlo_samples / mc_wall
+    return {
+        "loops_per_s": rate,
+        "loops_per_cpu_s": samples / fast.cpu_time if fast.cpu_time > 0 else float("inf"),
+        "montecarlo_per_s": mc_rate,
+        "ratio": rate / mc_rate,
+        "target_loops_per_s": SEARCH_TARGET_LOOPS_PER_S,
+        "target_ratio": SEARCH_TARGET_RATIO,
+        "loops_met": rate >= SEARCH_TARGET_LOOPS_PER_S,
+        "ratio_met": rate / mc_rate >= SEARCH_TARGET_RATIO,
+        "outcomes_agree": float(np.mean(check.outcome == codes)),
+        "samples": int(samples),
+        "montecarlo_samples": int(montecarlo_samples),
+        "workers": int(workers),
+        "duration": float(duration),
+        "torque_limit": torque_limit,
+        "batch_wall_s": fast.wall_time,
+        "montecarlo_wall_s": mc_wall,
+        "pool_startup_s": startup,
+        "batch_outcomes": fast.counts(),
+        "fell_fraction": float(np.mean(fast.outcome == batch.FELL)),
     }

@@ -28,7 +28,7 @@ k, 2k, the LQR and the FTPC (:data:`BASELINES`, names of :mod:`twmr_drake.contro
   the table into plain sentences (where the synthesized FLC wins, where it loses, and why).
 * :func:`roa_slices` maps each controller's settled region on a slice of the state space (nominal,
   batch evaluator).
-* :func:`certify_config` asks the SOS machinery (:mod:`twmr_drake.analysis.roa`) for a certified
+* :func:`certify` asks the SOS machinery (:mod:`twmr_drake.analysis.roa`) for a certified
   region of the continuous loop of a config, with the torque limit where it can, and says why when
   there is none; :func:`certificate_table` puts it beside the paper's FLC and the LQR.
 
@@ -64,7 +64,7 @@ from twmr_drake.control.configs import Fuzzy
 from twmr_drake.control.registry import ALL_CONTROLLER_NAMES, controller_config
 from twmr_drake.errors import CertificateError, TwmrError
 from twmr_drake.scenarios import Push, Scenario, validate_scenario
-from twmr_drake.sim.metrics import SETTLE_BAND_THETA, SETTLE_BAND_X, SETTLE_HOLD, target_position
+from twmr_drake.sim.metrics import SETTLE_BAND_THETA, SETTLE_HOLD, target_position
 from twmr_drake.sim.push import FORCE_RESOLUTION, INITIAL_FORCE, MAX_FORCE
 from twmr_drake.sim.runner import simulate
 
@@ -89,7 +89,7 @@ __all__ = [
     "validation_sentences",
     "validation_markdown",
     "roa_slices",
-    "certify_config",
+    "certify",
     "certificate_table",
 ]
 
@@ -97,9 +97,9 @@ __all__ = [
 BASELINES = ("flc", "linear_k", "linear_2k", "lqr", "ftpc")
 #: The default profiles: the paper's model and the hardware one (hardware/profiles/).
 PROFILES = ("nominal", "hardware")
-#: Half-widths [m, m/s, rad, rad/s] of the held-out box, centred on the upright origin, used when the
-#: search module defines no ``ROA_BOX_HALF_WIDTHS``: in it the LQR and the FTPC settle from every
-#: state and the paper's FLC from almost none (nominal batch evaluator), so a search has room.
+#: Half-widths [m, m/s, rad, rad/s] of the held-out box, centred on the upright origin, used when
+#: the search module defines no ``ROA_BOX_HALF_WIDTHS``: in it the LQR and the FTPC settle from
+#: every state and the paper's FLC from almost none (nominal batch evaluator): room for a search.
 HELD_OUT_BOX_HALF_WIDTHS = (0.3, 0.3, 0.2, 0.5)
 #: Spawn key of the held-out stream: SeedSequence(seed, spawn_key=(14,)) (issue 14) is a stream
 #: independent of default_rng(seed), which the searches draw from.
@@ -115,7 +115,7 @@ TRACKING_TASK = "setpoint_modified"
 _CURVE_STRIDE = 5
 
 
-# ------------------------------------------------------------------------------ states and controllers
+# -------------------------------------------------------------------------- states and controllers
 def held_out_box() -> tuple[np.ndarray, np.ndarray]:
     """(low, high) [m, m/s, rad, rad/s]: ± the search's ``ROA_BOX_HALF_WIDTHS`` if its module has
     one, else ± :data:`HELD_OUT_BOX_HALF_WIDTHS`."""
@@ -150,7 +150,9 @@ def controller_set(configs, baselines: Sequence[str] = BASELINES) -> dict:
     else:
         items = list(configs)
         named = {
-            (c if isinstance(c, str) else f"flc_synth_{i + 1}" if len(items) > 1 else "flc_synth"): c
+            (
+                c if isinstance(c, str) else f"flc_synth_{i + 1}" if len(items) > 1 else "flc_synth"
+            ): c
             for i, c in enumerate(items)
         }
     out = {}
@@ -173,6 +175,14 @@ def _regulation(name: str, config, *, push: Push | None = None) -> Scenario:
 def _tracking(name: str, config) -> Scenario:
     base = task_scenario(TRACKING_TASK, "lqr")
     return validate_scenario(dataclasses.replace(base, controller=config, name=f"track_{name}"))
+
+
+def _hardware(profile: str):
+    """The HardwareConfig of a profile name: a search condition of the search module (its
+    ``SEARCH_PROFILES``, via ``search_hardware``) or a profile of hardware/profiles."""
+    if profile in getattr(_synthesis, "SEARCH_PROFILES", ()):
+        return _synthesis.search_hardware(profile)
+    return profile_config(profile)
 
 
 def _noise_seeds(profile: str, seeds: int) -> list[int]:
@@ -212,7 +222,7 @@ def _balanced(result) -> bool:
 
 def _run_states(task: dict) -> dict:
     """Worker: the held-out states of one controller, profile and noise seed (metrics only)."""
-    hw = profile_config(task["profile"])
+    hw = _hardware(task["profile"])
     s = _regulation(task["name"], task["config"])
     codes, sat, speed = [], [], []
     for x0 in task["states"]:
@@ -226,8 +236,8 @@ def _run_states(task: dict) -> dict:
 
 
 def _run_push(task: dict) -> dict:
-    """Worker: the push tolerance [N·s] of one controller, profile and seed (doubling, bisection)."""
-    hw = profile_config(task["profile"])
+    """Worker: the push tolerance [N·s] of one controller, profile and seed (bisection)."""
+    hw = _hardware(task["profile"])
     trials = []
 
     def recovered(force: float) -> bool:
@@ -269,7 +279,7 @@ def _run_push(task: dict) -> dict:
 
 def _run_tracking(task: dict) -> dict:
     """Worker: reference (15) with one controller, profile and seed: reach time, backward motion."""
-    hw = profile_config(task["profile"])
+    hw = _hardware(task["profile"])
     r = simulate(_tracking(task["name"], task["config"]), hardware=hw, seed=task["seed"])
     sat, speed = _limit_times(r, hw)
     fell = r.status == "fell"
@@ -472,29 +482,28 @@ def validation_sentences(result: dict) -> list[str]:
                     text += "; it loses against " + ", ".join(
                         f"{b} ({_fmt(fmt, rows[(b, profile)][key])})" for b in loses
                     )
-                if not wins and not loses:
-                    text += "; a tie with every baseline"
+                ties = [b for b in base if b not in wins and b not in loses]
+                if ties:
+                    text += "; a tie (within 5 %) with " + ", ".join(ties)
                 out.append(text + ".")
             out.append(_why(name, profile, me, [rows[(b, profile)] for b in base]))
     return out
 
 
 def _why(name: str, profile: str, me: dict, others: list[dict]) -> str:
-    unsettled = 1.0 - me["settled_fraction"]
+    unsettled = max(0.0, 1.0 - me["settled_fraction"] - me["fell_fraction"])
     text = f"{profile}: why — of {name}'s held-out runs {me['fell_fraction']:.0%} fall and "
-    text += f"{max(0.0, unsettled - me['fell_fraction']):.0%} stay upright but unsettled after "
-    text += f"{REGULATION_DURATION:g} s"
+    text += f"{unsettled:.0%} stay upright but unsettled after {REGULATION_DURATION:g} s"
     if me["saturation_time"] is None and me["speed_limit_time"] is None:
         return text + " (this profile has no torque or speed limit)."
+    best = max(others, key=lambda o: o["settled_fraction"]) if others else None
     parts = []
     for key, what in (("saturation_time", "torque"), ("speed_limit_time", "speed")):
         if me[key] is None:
             continue
-        ref = [o[key] for o in others if o[key] is not None]
-        mean_other = statistics.fmean(ref) if ref else None
         p = f"{me[key]:.2f} s per run at the {what} limit"
-        if mean_other is not None:
-            p += f" (baselines' mean {mean_other:.2f} s)"
+        if best is not None and best[key] is not None:
+            p += f" ({best['controller']}, the baseline that settles most: {best[key]:.2f} s)"
         parts.append(p)
     return text + "; while balancing it spends " + " and ".join(parts) + "."
 
@@ -536,7 +545,7 @@ def validation_markdown(result: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-# ---------------------------------------------------------------------------------------- ROA slices
+# ------------------------------------------------------------------------------------- ROA slices
 def roa_slices(
     configs,
     *,
@@ -563,8 +572,8 @@ def roa_slices(
     }
 
 
-# ---------------------------------------------------------------------------------------- certificates
-def certify_config(
+# ----------------------------------------------------------------------------------- certificates
+def certify(
     config,
     *,
     name: str = "flc_synth",
@@ -645,12 +654,12 @@ def certificate_table(
     include: Sequence[str] = ("flc", "lqr"),
     **options,
 ) -> list[dict]:
-    """:func:`certify_config` of each config, then of the registry controllers ``include``,
+    """:func:`certify` of each config, then of the registry controllers ``include``,
     each without and (if ``torque_limit``) with the torque limit [N·m]."""
     controllers = controller_set(configs, ())
     rows = []
     limits = [None] + ([torque_limit] if torque_limit is not None else [])
     for name, config in list(controllers.items()) + [(c, c) for c in include]:
         for lim in limits:
-            rows.append(certify_config(config, name=name, torque_limit=lim, **options))
+            rows.append(certify(config, name=name, torque_limit=lim, **options))
     return rows

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from twmr_drake.analysis.batch import roa_bench
-from twmr_drake.analysis.bench import run_bench
+from twmr_drake.analysis.bench import run_bench, search_throughput
 from twmr_drake.cli import args as cli
 from twmr_drake.io.report import PAPER_EXPERIMENTS
 from twmr_drake.model.serialize import json_text
@@ -35,18 +35,26 @@ def register(subparsers) -> None:
         action="store_true",
         help="measure the fast many-loop evaluator against Drake's MonteCarloSimulation instead",
     )
+    p.add_argument(
+        "--search",
+        action="store_true",
+        help="measure the fuzzy-controller search's throughput instead: ten-second closed loops "
+        "per second of the batch evaluator and its ratio to MonteCarloSimulation",
+    )
     for flag, default, what in (
         ("--samples", 20000, "trajectories for the fast evaluator"),
         ("--montecarlo-samples", 40, "trajectories for MonteCarloSimulation"),
     ):
-        help = f"--roa: {what} (default {default})"
+        help = f"--roa/--search: {what} (default {default})"
         p.add_argument(flag, type=int, default=default, metavar="N", help=help)
-    cli.add_workers(p, 2, "--roa: worker processes of the fast evaluator (default 2)")
+    cli.add_workers(p, 2, "--roa/--search: worker processes of the fast evaluator (default 2)")
 
 
 def run(args) -> int:
     """Run ``bench`` (or, with ``--roa``, the many-loop evaluator's benchmark)."""
     cli.check_options(args, "repeats", minimum=1)
+    if args.search:
+        return _search(args)
     if args.roa:
         cli.check_options(args, "samples", "montecarlo_samples", "workers", minimum=1)
         out = {
@@ -76,4 +84,24 @@ def run(args) -> int:
     )
     if args.json:
         print(json_text(out, indent=2))
+    return 0
+
+
+def _search(args) -> int:
+    """``bench --search``: the search evaluator's throughput (analysis/bench.py)."""
+    cli.check_options(args, "samples", "montecarlo_samples", "workers", minimum=1)
+    r = search_throughput(
+        samples=args.samples, montecarlo_samples=args.montecarlo_samples, workers=args.workers
+    )
+    if args.json:
+        print(json_text({"search": r}, indent=2))
+        return 0
+    met = {True: "met", False: "NOT met"}
+    print(
+        f"search evaluator: {r['loops_per_s']:.0f} ten-second loops/s "
+        f"(target >= {r['target_loops_per_s']:.0f}: {met[r['loops_met']]}; "
+        f"{r['fell_fraction']:.0%} fell); MonteCarloSimulation {r['montecarlo_per_s']:.1f}/s; "
+        f"ratio {r['ratio']:.0f}x (target >= {r['target_ratio']:.0f}x: {met[r['ratio_met']]}); "
+        f"outcomes agree: {r['outcomes_agree']:.0%}"
+    )
     return 0

@@ -888,7 +888,8 @@ def certify_rule_base(
 def certify_config(config, *, name: str = "flc_synth", **options) -> Certificate:
     """The certificate of a controller config (:mod:`twmr_drake.control.configs`), not a name.
 
-    A :class:`~twmr_drake.control.configs.Linear` goes to :func:`certify_lqr` / :func:`certify_linear`;
+    A :class:`~twmr_drake.control.configs.Linear` goes to :func:`certify_lqr` or
+    :func:`certify_linear`;
     a :class:`~twmr_drake.control.configs.Fuzzy` with vertex-matched outputs (no triple terms, see
     :class:`~twmr_drake.analysis.roa.loop.RuleBaseLaw`) to :func:`certify_flc` with its gains, any
     other to :func:`certify_rule_base`.  ``options`` as :func:`certify` (torque_limit, params,
