@@ -59,7 +59,7 @@ from twmr_drake.analysis.headline import BALANCING_TILT, SATURATED_AT
 from twmr_drake.analysis.pool import process_map
 from twmr_drake.analysis.roa import certificates
 from twmr_drake.analysis.roa.sampled import grid_map, slice_axes
-from twmr_drake.analysis.verdicts import profile_config
+from twmr_drake.analysis.verdicts import is_noisy, profile_config
 from twmr_drake.control.configs import Fuzzy
 from twmr_drake.control.registry import ALL_CONTROLLER_NAMES, controller_config
 from twmr_drake.errors import CertificateError, TwmrError
@@ -186,8 +186,10 @@ def _hardware(profile: str):
 
 
 def _noise_seeds(profile: str, seeds: int) -> list[int]:
-    # The nominal model has no noise: one run.  Noise seeds 0..seeds-1 (Scenario.seed is 0).
-    return [0] if profile == "nominal" else list(range(int(seeds)))
+    """Noise seeds 0..seeds−1 (Scenario.seed is 0) under a noisy profile, [0] under any other (the
+    nominal model, a search condition: no sensor noise, one run is all runs)."""
+    noiseless = profile == "nominal" or profile in getattr(_synthesis, "SEARCH_PROFILES", ())
+    return [0] if noiseless or not is_noisy(profile) else list(range(int(seeds)))
 
 
 # ---------------------------------------------------------------------------------------- the runs
@@ -355,7 +357,8 @@ def validate(
         ``backward_motion`` [m, max], ``saturation_time`` and ``speed_limit_time`` [s, mean per
         held-out run; None without that limit]), ``outcomes`` ({controller: {profile: [[code per
         state] per seed]}}, codes index ``analysis.batch.OUTCOMES``), ``push_trials`` and
-        ``tracking_curves`` ({controller: {profile: {t, x}}} of the first seed), ``sentences``.
+        ``tracking_curves`` ({controller: {profile: {t, x, target}}} of the first seed),
+        ``sentences``.
     """
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
         raise ValueError(f"seeds must be a positive integer, got {seeds!r}")
@@ -410,7 +413,11 @@ def validate(
                 row["backward_motion"] = max(float(t["backward_motion"] or 0.0) for t in tr)
                 row["tracking_saturation_time"] = _mean(t["saturation_time"] for t in tr)
                 row["tracking_speed_limit_time"] = _mean(t["speed_limit_time"] for t in tr)
-                curves.setdefault(name, {})[profile] = {"t": tr[0]["t"], "x": tr[0]["x"]}
+                curves.setdefault(name, {})[profile] = {
+                    "t": tr[0]["t"],
+                    "x": tr[0]["x"],
+                    "target": tr[0]["target"],
+                }
             rows.append(row)
     synthesized = [n for n in controllers if n not in baselines]
     out = {
