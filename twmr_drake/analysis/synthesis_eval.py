@@ -256,7 +256,13 @@ def _run_push(task: dict) -> dict:
 
     budget = int(task["trials"])
     if not recovered(0.0):
-        return {"force": 0.0, "impulse": 0.0, "bracket": [0.0, 0.0], "trials": trials}
+        return {
+            "force": 0.0,
+            "impulse": 0.0,
+            "bracket": [0.0, 0.0],
+            "closed": True,
+            "trials": trials,
+        }
     lo, hi, force = 0.0, None, INITIAL_FORCE
     while len(trials) < budget:  # bracket by doubling up to MAX_FORCE
         if not recovered(force):
@@ -271,10 +277,14 @@ def _run_push(task: dict) -> dict:
     while len(trials) < budget and hi - lo > FORCE_RESOLUTION:
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if recovered(mid) else (lo, mid)
+    tried = {f: ok for f, ok in trials}
     return {
         "force": lo,
         "impulse": lo * PUSH_DURATION,
         "bracket": [lo, hi],
+        # False: the budget ran out while doubling (hi untried) or every force up to MAX_FORCE
+        # was recovered from; the tolerance is then a lower bound
+        "closed": tried.get(hi) is False,
         "trials": trials,
     }
 
@@ -403,6 +413,7 @@ def validate(
                 pr = by[(name, profile, "push")]
                 row["push_tolerance_seeds"] = [p["impulse"] for p in pr]
                 row["push_tolerance"] = _median(row["push_tolerance_seeds"])
+                row["push_bracket_closed"] = all(p["closed"] for p in pr)
                 pushes.setdefault(name, {})[profile] = [p["trials"] for p in pr]
             if tracking:
                 tr = by[(name, profile, "tracking")]
