@@ -228,6 +228,25 @@ def test_certify_says_why_there_is_no_certificate(config, status, reason):
     assert r["status"] == status and reason in r["reason"] and "\n" not in r["reason"]
 
 
+@dataclasses.dataclass
+class _Fuzzy16(Fuzzy):
+    """A Fuzzy config with 16 independent rule outputs (the search's ``all16`` mode)."""
+
+    rule_outputs: list | None = None
+
+
+def test_certify_takes_skew_symmetric_rule_outputs_and_refuses_others():
+    n = np.array(_perturbed().output_parameters)
+    skew = np.concatenate([n, -n[::-1]])  # tau_{17-i} = -tau_i (Table I)
+    r = se.certify(_Fuzzy16(rule_outputs=skew.tolist(), ranges=WIDE), degree=4)
+    assert "degree must be >= 8" in r["reason"]  # reached the general rule base as n1..n8
+    broken = skew.copy()
+    broken[10] += 1.0
+    r = se.certify(_Fuzzy16(rule_outputs=broken.tolist(), ranges=WIDE), degree=4)
+    assert r["status"] == "refused" and "skew symmetry" in r["reason"]
+    assert f"{np.mean(broken):.4g}" in r["reason"]
+
+
 # ---------------------------------------------------------------------------------------- bench
 def test_search_throughput_fields():
     r = search_throughput(samples=64, montecarlo_samples=2, workers=1)
@@ -237,3 +256,4 @@ def test_search_throughput_fields():
     assert r["ratio_met"] == (r["ratio"] >= r["target_ratio"])
     assert r["outcomes_agree"] in (0.0, 0.5, 1.0)
     assert sum(r["batch_outcomes"].values()) == 64
+    assert r["torque_limit"] == se.search_scenario(Fuzzy()).torque_limit

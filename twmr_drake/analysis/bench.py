@@ -39,7 +39,7 @@ from pydrake.systems.primitives import (
 
 from twmr_drake.analysis import batch
 from twmr_drake.analysis.experiments import EXPERIMENTS, scenario_for
-from twmr_drake.analysis.synthesis_eval import held_out_box
+from twmr_drake.analysis.synthesis_eval import held_out_box, search_scenario
 from twmr_drake.control.design import design_lqr
 from twmr_drake.control.registry import ALL_CONTROLLER_NAMES, controller_config
 from twmr_drake.hardware.system import load_profile
@@ -262,13 +262,11 @@ def search_throughput(
     (:class:`twmr_drake.analysis.batch.BatchLoop`, the loop the search evaluates), against Drake's
     ``MonteCarloSimulation`` on the same scenario in the same run.
 
-    The scenario is a regulation (:func:`~twmr_drake.analysis.batch.regulation_scenario`) with
+    The scenario is the search's (:func:`twmr_drake.analysis.synthesis_eval.search_scenario`) with
     ``config`` (default: the registry's :data:`SEARCH_CONTROLLER` if registered, else the paper's
-    FLC) and
-    ``torque_limit`` [N·m] (default: the hardware profile's motor limit, the part of the motor
-    envelope a scenario carries); initial states uniform in the box of
-    :func:`twmr_drake.analysis.synthesis_eval.held_out_box` (the search's box), drawn from
-    ``default_rng(seed)``.  The batch side runs on a warmed
+    FLC), its torque limit replaced by ``torque_limit`` [N·m] if given; initial states uniform in
+    the box of :func:`twmr_drake.analysis.synthesis_eval.held_out_box` (the search's box), drawn
+    from ``default_rng(seed)``.  The batch side runs on a warmed
     :class:`~twmr_drake.analysis.batch.BatchPool` of ``workers`` processes (1: this process); the
     Drake side is ``batch._montecarlo`` (serial; the binding has no parallelism), and the batch
     evaluator reruns its states so that ``outcomes_agree`` compares the two.
@@ -286,10 +284,9 @@ def search_throughput(
         config = controller_config(
             SEARCH_CONTROLLER if SEARCH_CONTROLLER in ALL_CONTROLLER_NAMES else "flc"
         )
-    if torque_limit is None:
-        torque_limit = load_profile("hardware").motor.torque_limit
-    base = batch.regulation_scenario("flc", duration=duration, torque_limit=torque_limit)
-    scenario = dataclasses.replace(base, controller=config, name="search_throughput")
+    scenario = search_scenario(config, duration=duration)
+    if torque_limit is not None:
+        scenario = dataclasses.replace(scenario, torque_limit=float(torque_limit))
     lo, hi = held_out_box()
     X = batch.sample_box(samples, lo, hi, np.random.default_rng(seed))
     startup = 0.0
@@ -321,7 +318,7 @@ def search_throughput(
         "montecarlo_samples": int(montecarlo_samples),
         "workers": int(workers),
         "duration": float(duration),
-        "torque_limit": torque_limit,
+        "torque_limit": scenario.torque_limit,
         "batch_wall_s": fast.wall_time,
         "montecarlo_wall_s": mc_wall,
         "pool_startup_s": startup,

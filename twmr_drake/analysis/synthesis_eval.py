@@ -85,6 +85,7 @@ __all__ = [
     "held_out_box",
     "held_out_states",
     "controller_set",
+    "search_scenario",
     "validate",
     "validation_sentences",
     "validation_markdown",
@@ -165,6 +166,17 @@ def controller_set(configs, baselines: Sequence[str] = BASELINES) -> dict:
             c = controller_config(c)
         out[str(name)] = c
     return out
+
+
+def search_scenario(config, *, duration: float = REGULATION_DURATION) -> Scenario:
+    """The regulation scenario the search evaluates ``config`` on: the search module's
+    ``search_scenario`` if it is installed, else a regulation with the hardware profile's motor
+    torque limit [N·m] (the part of the motor envelope a scenario carries)."""
+    if _synthesis is not None and hasattr(_synthesis, "search_scenario"):
+        return _synthesis.search_scenario(config, duration=duration)
+    limit = profile_config("hardware").motor.torque_limit
+    base = regulation_scenario("flc", duration=duration, torque_limit=limit)
+    return validate_scenario(dataclasses.replace(base, controller=config, name="search"))
 
 
 def _regulation(name: str, config, *, push: Push | None = None) -> Scenario:
@@ -627,6 +639,7 @@ def certify(
                 config, torque_limit=torque_limit, degree=degree, solver=solver, rel_tol=rel_tol
             )
         else:
+            config = _skew_outputs(config)
             kw = dict(torque_limit=torque_limit, solver=solver, rel_tol=rel_tol)
             if degree is not None:
                 kw["degree"] = int(degree)
@@ -650,6 +663,25 @@ def certify(
     else:
         out["reason"] = _no_certificate_reason(cert)
     return out
+
+
+def _skew_outputs(config):
+    """A Fuzzy config given by 16 independent rule outputs (a ``rule_outputs`` field, where the
+    config has one) as n₁..n₈ when they keep the skew symmetry τ₁₇₋ᵢ = −τᵢ of Table I; else
+    CertificateError: such a law is not odd and u(0) = mean τ may be non-zero (the origin is then
+    not an equilibrium), outside the certificates' orthant-symmetric search."""
+    taus = getattr(config, "rule_outputs", None)
+    if not isinstance(config, Fuzzy) or taus is None:
+        return config
+    t = np.asarray(taus, dtype=float).reshape(-1)
+    if t.shape != (16,):
+        raise CertificateError(f"rule_outputs must be 16 numbers [N*m], got {len(t)}")
+    if not np.allclose(t[8:], -t[7::-1], rtol=1e-12, atol=1e-12):
+        raise CertificateError(
+            "rule_outputs: the 16 outputs break the skew symmetry tau_{17-i} = -tau_i (u(0) = "
+            f"{float(np.mean(t)):.4g} N*m); certificates cover skew-symmetric rule bases only"
+        )
+    return dataclasses.replace(config, rule_outputs=None, output_parameters=t[:8].tolist())
 
 
 def _no_certificate_reason(cert) -> str:
