@@ -93,6 +93,9 @@ def test_settled_fractions_match_a_recount_of_the_outcomes(tiny):
             assert frac == pytest.approx(per_seed.count(SETTLED) / len(per_seed))
         # the nominal model has no torque or speed limit; the hardware profile has both
         assert (r["saturation_time"] is None) == (r["profile"] == "nominal")
+        ex = r["range_exceeded"]  # a fuzzy controller's, per input
+        assert (ex is None) == (r["controller"] == "lqr")
+        assert ex is None or (len(ex) == 4 and all(0.0 <= v <= 1.0 for v in ex))
 
 
 def test_an_outcome_matches_an_independent_drake_run(tiny, hand_flc):

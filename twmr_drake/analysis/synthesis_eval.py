@@ -225,6 +225,21 @@ def _limit_times(result, hw) -> tuple[float | None, float | None]:
     return sat, speed
 
 
+def _range_exceeded(result) -> list[float] | None:
+    """For a fuzzy controller: per input j, the share of the samples (while |θ| < BALANCING_TILT)
+    at which the error it read was beyond its membership range, |e_j| > m_j (the rule base's
+    output no longer grows there); None for another controller."""
+    config = result.scenario.controller
+    if not isinstance(config, Fuzzy):
+        return None
+    over = np.flatnonzero(np.abs(result.state[:, 2]) > BALANCING_TILT)
+    n = int(over[0]) if len(over) else len(result.t)
+    if n == 0:
+        return [0.0] * 4
+    e = result.measured[:n] - result.reference[:n]
+    return [float(v) for v in np.mean(np.abs(e) > np.asarray(config.ranges, float), axis=0)]
+
+
 def _balanced(result) -> bool:
     """Upright and within SETTLE_BAND_THETA of θ_r over the final SETTLE_HOLD (the push rule)."""
     if result.status == "fell" or len(result.t) < 2:
@@ -238,7 +253,7 @@ def _run_states(task: dict) -> dict:
     """Worker: the held-out states of one controller, profile and noise seed (metrics only)."""
     hw = _hardware(task["profile"])
     s = _regulation(task["name"], task["config"])
-    codes, sat, speed = [], [], []
+    codes, sat, speed, ranges = [], [], [], []
     for x0 in task["states"]:
         sk = dataclasses.replace(s, initial_state=[float(v) for v in x0])
         r = simulate(sk, hardware=hw, seed=task["seed"], compute_metrics=False)
@@ -246,7 +261,8 @@ def _run_states(task: dict) -> dict:
         a, b = _limit_times(r, hw)
         sat.append(a)
         speed.append(b)
-    return {"codes": codes, "saturation_time": sat, "speed_limit_time": speed}
+        ranges.append(_range_exceeded(r))
+    return {"codes": codes, "saturation_time": sat, "speed_limit_time": speed, "ranges": ranges}
 
 
 def _run_push(task: dict) -> dict:
@@ -331,6 +347,11 @@ def _mean(values) -> float | None:
     return statistics.fmean(v) if v else None
 
 
+def _mean_lists(values) -> list[float] | None:
+    v = [x for x in values if x is not None]
+    return [float(a) for a in np.mean(np.array(v, dtype=float), axis=0)] if v else None
+
+
 def _median(values) -> float | None:
     v = [float(x) for x in values if x is not None]
     return float(statistics.median(v)) if v else None
@@ -372,12 +393,16 @@ def validate(
     Returns
     -------
     dict
-        JSON-ready: ``controllers``, ``profiles``, ``seeds`` (per profile), ``box``, ``states``,
-        ``rows`` (one per controller and profile: ``settled_fraction``, ``seed_fractions``,
-        ``fell_fraction``, ``push_tolerance`` [N·s, median over seeds], ``push_tolerance_seeds``,
-        ``tracking_time`` [s, median; None if it never reached x_d], ``tracking_times``,
-        ``backward_motion`` [m, max], ``saturation_time`` and ``speed_limit_time`` [s, mean per
-        held-out run; None without that limit]), ``outcomes`` ({controller: {profile: [[code per
+        JSON-ready: ``controllers``, ``synthesized`` (the configs' names), ``configs``,
+        ``profiles``, ``seeds`` (per profile), ``box``, ``states``, ``push``, ``rows`` (one per
+        controller and profile: ``settled_fraction``, ``seed_fractions``, ``fell_fraction``,
+        ``push_tolerance`` [N·s, median over seeds], ``push_tolerance_seeds``,
+        ``push_bracket_closed`` (False: some tolerance is only a lower bound), ``tracking_time``
+        [s, median; None if some seed never reached x_d], ``tracking_times``,
+        ``tracking_reached``, ``backward_motion`` [m, max], ``saturation_time`` and
+        ``speed_limit_time`` [s, mean per held-out run; None without that limit],
+        ``range_exceeded`` (a fuzzy controller's share of samples with |e_j| > m_j per input, mean
+        over the held-out runs; None otherwise)), ``outcomes`` ({controller: {profile: [[code per
         state] per seed]}}, codes index ``analysis.batch.OUTCOMES``), ``push_trials`` and
         ``tracking_curves`` ({controller: {profile: {t, x, target}}} of the first seed),
         ``sentences``.
@@ -420,6 +445,7 @@ def validate(
                 "fell_fraction": float(np.mean(codes == FELL)),
                 "saturation_time": _mean(v for r in st for v in r["saturation_time"]),
                 "speed_limit_time": _mean(v for r in st for v in r["speed_limit_time"]),
+                "range_exceeded": _mean_lists(v for r in st for v in r["ranges"]),
             }
             if push:
                 pr = by[(name, profile, "push")]
@@ -524,6 +550,13 @@ def _why(name: str, profile: str, me: dict, others: list[dict]) -> str:
     unsettled = max(0.0, 1.0 - me["settled_fraction"] - me["fell_fraction"])
     text = f"{profile}: why — of {name}'s held-out runs {me['fell_fraction']:.0%} fall and "
     text += f"{unsettled:.0%} stay upright but unsettled after {REGULATION_DURATION:g} s"
+    ranges = me.get("range_exceeded")
+    if ranges is not None and max(ranges) > 0:
+        j = int(np.argmax(ranges))
+        text += (
+            f"; its error e{j + 1} leaves the membership range m{j + 1} (beyond which the rule "
+            f"base's output stops growing) in {ranges[j]:.0%} of the samples while it balances"
+        )
     if me["saturation_time"] is None and me["speed_limit_time"] is None:
         return text + " (this profile has no torque or speed limit)."
     best = max(others, key=lambda o: o["settled_fraction"]) if others else None
@@ -545,7 +578,7 @@ def validation_markdown(result: dict) -> str:
     head = ["controller", "profile", "settled (seeds)", "fell"]
     head += ["push tolerance [N*s]"] if has_push else []
     head += ["reach x_d, ref. (15) [s]", "backward [m]"] if has_track else []
-    head += ["at torque limit [s]", "at speed limit [s]"]
+    head += ["at torque limit [s]", "at speed limit [s]", "beyond m_j (most)"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
 
     def f(v, fmt="{:.2f}"):
@@ -560,6 +593,9 @@ def validation_markdown(result: dict) -> str:
         if has_track:
             cells += [f(r.get("tracking_time")), f(r.get("backward_motion"), "{:.3f}")]
         cells += [f(r["saturation_time"]), f(r["speed_limit_time"])]
+        ex = r.get("range_exceeded")
+        j = int(np.argmax(ex)) if ex else 0
+        cells.append("—" if not ex else f"e{j + 1}: {ex[j]:.0%}")
         lines.append("| " + " | ".join(cells) + " |")
     n = len(result["states"])
     lo, hi = result["box"]["low"], result["box"]["high"]
