@@ -4,6 +4,7 @@ Tiny sizes: a few Drake runs per test, in this process (``workers=1``).
 """
 
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -13,11 +14,13 @@ from twmr_drake.analysis import synthesis_eval as se
 from twmr_drake.analysis.batch import OUTCOMES, SETTLED, classify_series
 from twmr_drake.analysis.bench import search_throughput
 from twmr_drake.analysis.roa.loop import FuzzyLaw, RuleBaseLaw
+from twmr_drake.cli.app import main
 from twmr_drake.control.configs import Fuzzy
 from twmr_drake.control.design import design_lqr
 from twmr_drake.control.rulebase import fuzzy_torque, output_parameters
 from twmr_drake.io.synthesis_plots import push_recovery_curve, write_validation
 from twmr_drake.model.paper import EXPERIMENTAL_GAINS, PAPER_RANGES
+from twmr_drake.scenarios import Push
 from twmr_drake.sim.metrics import SETTLE_BAND_THETA
 from twmr_drake.sim.runner import simulate
 
@@ -121,8 +124,6 @@ def test_push_tolerance_brackets_recovery():
     forces = {f: ok for f, ok in res["trials"]}
     assert forces[lo] is True and forces[hi] is False
     # an independent run at the upper end: balanced by the rule of the module docstring?
-    from twmr_drake.scenarios import Push
-
     push = Push(start=se.PUSH_START, force=hi, duration=se.PUSH_DURATION)
     r = simulate(se._regulation("lqr", se.controller_set("lqr", ())["lqr"], push=push))
     tail = r.t >= r.t[-1] - 1.0 - 1e-9
@@ -260,3 +261,12 @@ def test_search_throughput_fields():
     assert r["outcomes_agree"] in (0.0, 0.5, 1.0)
     assert sum(r["batch_outcomes"].values()) == 64
     assert r["torque_limit"] == se.search_scenario(Fuzzy()).torque_limit
+
+
+def test_bench_search_command_prints_the_fields(capsys):
+    args = ["bench", "--search", "--samples", "32", "--montecarlo-samples", "1", "--workers", "1"]
+    assert main(args + ["--json"]) == 0
+    out = json.loads(capsys.readouterr().out)["search"]
+    assert out["samples"] == 32 and {"loops_per_s", "ratio", "outcomes_agree"} <= set(out)
+    assert main(args) == 0
+    assert "ten-second loops/s" in capsys.readouterr().out
