@@ -18,6 +18,7 @@ from twmr_drake.cli.app import main
 from twmr_drake.control.configs import Fuzzy
 from twmr_drake.control.design import design_lqr
 from twmr_drake.control.rulebase import fuzzy_torque, output_parameters
+from twmr_drake.errors import SweepConfigError
 from twmr_drake.io.synthesis_plots import push_recovery_curve, write_validation
 from twmr_drake.model.paper import EXPERIMENTAL_GAINS, PAPER_RANGES
 from twmr_drake.scenarios import Push
@@ -69,7 +70,7 @@ def test_held_out_states_are_in_the_box_and_not_a_default_rng_draw():
 
 @pytest.mark.parametrize("n", [0, -1, 2.5, True])
 def test_held_out_states_refuse_bad_sizes(n):
-    with pytest.raises(ValueError, match="n_states"):
+    with pytest.raises(SweepConfigError, match="n_states"):
         se.held_out_states(n)
 
 

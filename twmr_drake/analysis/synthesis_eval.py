@@ -62,7 +62,7 @@ from twmr_drake.analysis.roa.sampled import grid_map, slice_axes
 from twmr_drake.analysis.verdicts import is_noisy, profile_config
 from twmr_drake.control.configs import Fuzzy
 from twmr_drake.control.registry import ALL_CONTROLLER_NAMES, controller_config
-from twmr_drake.errors import CertificateError, TwmrError
+from twmr_drake.errors import CertificateError, SweepConfigError, TwmrError
 from twmr_drake.scenarios import Push, Scenario, validate_scenario
 from twmr_drake.sim.metrics import SETTLE_BAND_THETA, SETTLE_HOLD, target_position
 from twmr_drake.sim.push import FORCE_RESOLUTION, INITIAL_FORCE, MAX_FORCE
@@ -129,10 +129,10 @@ def held_out_states(n: int, seed: int = 0, box=None) -> np.ndarray:
     """n initial states (n, 4) uniform in ``box`` = (low, high) (default :func:`held_out_box`) from
     the held-out stream SeedSequence(seed, spawn_key=(:data:`HELD_OUT_STREAM`,))."""
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f"n_states must be a positive integer, got {n!r}")
+        raise SweepConfigError(f"n_states must be a positive integer, got {n!r}")
     lo, hi = held_out_box() if box is None else (np.asarray(b, float).reshape(4) for b in box)
     if np.any(hi < lo):
-        raise ValueError(f"box: high {hi.tolist()} must be >= low {lo.tolist()}")
+        raise SweepConfigError(f"box: high {hi.tolist()} must be >= low {lo.tolist()}")
     rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(HELD_OUT_STREAM,)))
     return lo + (hi - lo) * rng.random((int(n), 4))
 
@@ -160,7 +160,7 @@ def controller_set(configs, baselines: Sequence[str] = BASELINES) -> dict:
     for name, c in list(named.items()) + [(b, b) for b in baselines if b not in named]:
         if isinstance(c, str):
             if c not in ALL_CONTROLLER_NAMES:
-                raise ValueError(
+                raise SweepConfigError(
                     f"controller {c!r}: unknown; known: {', '.join(ALL_CONTROLLER_NAMES)}"
                 )
             c = controller_config(c)
@@ -408,9 +408,9 @@ def validate(
         ``sentences``.
     """
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
-        raise ValueError(f"seeds must be a positive integer, got {seeds!r}")
+        raise SweepConfigError(f"seeds must be a positive integer, got {seeds!r}")
     if isinstance(push_trials, bool) or not isinstance(push_trials, int) or push_trials < 2:
-        raise ValueError(f"push_trials must be an integer >= 2, got {push_trials!r}")
+        raise SweepConfigError(f"push_trials must be an integer >= 2, got {push_trials!r}")
     controllers = controller_set(configs, baselines)
     states = held_out_states(n_states, seed, box)
     lo, hi = held_out_box() if box is None else box
