@@ -32,10 +32,14 @@ k, 2k, the LQR and the FTPC (:data:`BASELINES`, names of :mod:`twmr_drake.contro
   region of the continuous loop of a config, with the torque limit where it can, and says why when
   there is none; :func:`certificate_table` puts it beside the paper's FLC and the LQR.
 
-What the defaults cost (Drake runs of about 0.12 s nominal, 0.45 s hardware for 10 s simulated,
-2.5× that for the 25 s tracking run): 6 controllers × (16 states + ~10 push trials + 1 tracking
-run) × (1 nominal + 5 hardware seeds) ≈ 1000 runs, about 6 CPU-minutes; ``n_states``,
-``seeds``, ``push_trials`` and the profiles bound it, and ``workers`` spreads it over processes.
+What the defaults cost, in Drake runs: per controller (1 + the config's, 5 baselines) and per
+run of a profile (1 nominal, 5 hardware seeds) 16 held-out runs of 10 s, up to 10 push trials of
+10 s and one tracking run of 25 s: about 1100 runs for one synthesized config, a hardware run
+costing about four nominal ones (its Python sensor, estimator and drive-train model, the finer
+integrator accuracy).  ``n_states``, ``seeds``, ``push_trials``, the baselines and the profiles
+bound it, ``workers`` spreads it over processes (:mod:`twmr_drake.analysis.pool`); the tests use
+a few runs.  A certificate of a general rule base (:func:`certify`, SOS degree 8) costs far more
+than one of a vertex-matched rule base or a linear law (degree 4–6).
 """
 
 from __future__ import annotations
