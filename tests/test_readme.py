@@ -50,3 +50,19 @@ def test_importing_the_package_keeps_the_matplotlib_backend():
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "svg"
+
+
+def test_readme_notebook_snippet_shows_its_plot_in_a_fresh_kernel():
+    """The 'In a notebook' block, run as one cell in a fresh Jupyter kernel with the kernel's own
+    backend (inline), leaves an image in the cell's outputs: the plot is shown, not only a
+    ``<Figure ...>`` text."""
+    import nbformat
+    from nbclient import NotebookClient
+
+    block = README.read_text().split("In a notebook:", 1)[1]
+    code = re.search(r"```python\n(.*?)```", block, flags=re.S).group(1)
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(code)])
+    NotebookClient(nb, timeout=300, kernel_name="python3").execute()
+    outputs = nb.cells[0].outputs
+    assert not [o for o in outputs if o.output_type == "error"], outputs
+    assert any("image/png" in o.get("data", {}) for o in outputs), [o.output_type for o in outputs]
