@@ -205,7 +205,7 @@ BAD = {
     "unknown controller tag": ("controller: !Bogus {gains: [1, 2, 3, 4]}", r"Bogus"),
     "unknown reference tag": ("reference: !Ramp {position: 0}", r"Ramp"),
     "wrong type (string for float)": ("duration: ten", r"ten"),
-    "wrong type (scalar for list)": ("initial_state: 3", r"int"),
+    "wrong type (scalar for list)": ("initial_state: 3", r"initial_state: must be a list"),
     "wrong length of initial_state": (
         "initial_state: [0, 0, 0]",
         r"initial_state must be 4 finite numbers",
