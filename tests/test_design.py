@@ -113,11 +113,11 @@ def test_slope_design_has_the_equilibrium_in_its_dict():
 def test_bad_weights():
     with pytest.raises(ValueError, match="Q must have 4"):
         design_lqr(q=(1, 2, 3))
-    with pytest.raises(ValueError, match="Q entries must be finite and non-negative"):
+    with pytest.raises(ValueError, match=r"Q entries must each be 0 or in \[1e-06, 1e\+06\]"):
         design_lqr(q=(1, -2, 3, 4))
-    with pytest.raises(ValueError, match="R must be positive"):
+    with pytest.raises(ValueError, match=r"R must be in \[1e-06, 1e\+06\]"):
         design_lqr(r=0.0)
-    with pytest.raises(ValueError, match="period must be positive"):
+    with pytest.raises(ValueError, match=r"period must be in \[0.0001, 0.2\] s"):
         design_lqr(period=-0.01)
     with pytest.raises(ValueError, match="no equilibrium"):
         design_lqr(slope=math.radians(70))

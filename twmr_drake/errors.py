@@ -19,6 +19,7 @@ __all__ = [
     "SweepConfigError",
     "CalibrationError",
     "LogReadError",
+    "SimulationError",
     "JsonSchemaError",
     "OutputError",
 ]
@@ -62,6 +63,12 @@ class SweepConfigError(TwmrError, ValueError):
 class CalibrationError(TwmrError, ValueError):
     """A calibration that cannot run as asked: an empty or inconsistent box, an unknown parameter
     or experiment, a budget or fraction out of range."""
+
+
+class SimulationError(TwmrError, RuntimeError):
+    """A run that cannot go on: the integrator failed (e.g. its step size fell below the minimum),
+    or the run exceeded its budget of integrator steps or wall-clock time
+    (``twmr_drake/sim/integrator.py``)."""
 
 
 class LogReadError(TwmrError, ValueError):

@@ -1,4 +1,13 @@
-"""Linearization and LQR design on the plant with Drake's own tools (Appendix of the paper)."""
+"""Linearization and LQR design on the plant with Drake's own tools (Appendix of the paper).
+
+Inputs are checked before Drake sees them (Drake's discrete Riccati solver *aborts the process* on a
+pair it finds not stabilizable or not detectable, it does not raise): the sampling period lies in
+[:data:`MIN_PERIOD`, :data:`MAX_PERIOD`], each weight is 0 or in [:data:`MIN_WEIGHT`,
+:data:`MAX_WEIGHT`], and the pair (A, B) and (Q^½, A) pass the PBH tests of stabilizability and
+detectability (:func:`check_riccati_inputs`).  A design whose closed loop is not stable (continuous
+poles in the open left half-plane; ZOH poles inside the unit circle for a discrete design) is
+refused with a :class:`~twmr_drake.errors.DesignError`.
+"""
 
 from __future__ import annotations
 
@@ -20,6 +29,13 @@ from twmr_drake.model.params import ResistanceModel, TwmrParams
 from twmr_drake.model.plant import TwmrPlant
 
 __all__ = [
+    "MIN_PERIOD",
+    "MAX_PERIOD",
+    "MIN_WEIGHT",
+    "MAX_WEIGHT",
+    "MAX_TIME_CONSTANT",
+    "check_period",
+    "check_riccati_inputs",
     "equilibrium",
     "equilibrium_state",
     "linearize",
@@ -28,6 +44,73 @@ __all__ = [
     "design_lqr",
     "zoh_discretize",
 ]
+
+
+#: The sampling periods a design (and a scenario's controller) accepts [s].  Below 0.1 ms the ZOH
+#: model is numerically the identity; above 0.2 s (5 Hz) the sample is longer than 1.4 time constants
+#: of the open loop's unstable pole (6.886 rad/s): the discretization's Riccati equation becomes
+#: ill-posed (at 2 s it has no finite solution) long before.
+MIN_PERIOD = 1e-4
+MAX_PERIOD = 0.2
+
+#: Each diagonal entry of Q is 0 or in [MIN_WEIGHT, MAX_WEIGHT], and so is R (not 0): outside, the
+#: Riccati equation's scaling (about 12 decades between the entries) leaves gains at round-off.
+MIN_WEIGHT = 1e-6
+MAX_WEIGHT = 1e6
+
+#: The slowest closed-loop mode a design may have [s]: a loop whose slowest mode decays slower
+#: (e.g. from weights ~12 decades apart, gains at round-off) is refused as not stable in practice.
+MAX_TIME_CONSTANT = 1000.0
+
+# PBH rank test: σ_min/σ_max of [λI − A, B] below this counts as rank deficient; a mode counts as
+# unstable with |z| >= 1 − _MODE_MARGIN (discrete) or Re s >= −_MODE_MARGIN (continuous).  Both are
+# stricter than Drake's own checks, so that an input passing them never reaches Drake's abort.
+_RANK_TOL = 1e-7
+_MODE_MARGIN = 1e-6
+
+
+def check_period(period, name: str = "period") -> float:
+    """``period`` [s] as a float if it lies in [MIN_PERIOD, MAX_PERIOD], else a DesignError."""
+    try:
+        value = float(period)
+    except (TypeError, ValueError):
+        raise DesignError(f"{name} must be a number of seconds, got {period!r}") from None
+    if not (math.isfinite(value) and MIN_PERIOD <= value <= MAX_PERIOD):
+        raise DesignError(
+            f"{name} must be in [{MIN_PERIOD:g}, {MAX_PERIOD:g}] s, got {period!r}"
+        )
+    return value
+
+
+def _rank_deficient(m: np.ndarray) -> bool:
+    sv = np.linalg.svd(m, compute_uv=False)
+    return not (np.all(np.isfinite(sv)) and sv[-1] > _RANK_TOL * max(sv[0], 1.0))
+
+
+def check_riccati_inputs(A, B, Q, *, discrete: bool, where: str = "LQR") -> None:
+    """PBH tests: every mode that is not strictly stable is controllable from B, and observable in
+    the cost (Q^½); a DesignError naming the mode otherwise (the Riccati equation has no stabilizing
+    solution)."""
+    A, B, Q = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (A, B, Q))
+    B = B.reshape(A.shape[0], -1)
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
+        raise DesignError(f"{where}: the model's A or B is not finite (check the period)")
+    C = np.sqrt(np.clip(np.diag(Q), 0.0, None))
+    eye = np.eye(A.shape[0])
+    for lam in np.linalg.eigvals(A):
+        unstable = abs(lam) >= 1 - _MODE_MARGIN if discrete else lam.real >= -_MODE_MARGIN
+        if not unstable:
+            continue
+        if _rank_deficient(np.hstack([lam * eye - A, B.astype(complex)])):
+            raise DesignError(
+                f"{where} has no stabilizing solution: the mode {lam:.6g} is not controllable from the torque: (A, B) is not "
+                "stabilizable (check the period and the parameters)"
+            )
+        if _rank_deficient(np.vstack([lam * eye - A, np.diag(C).astype(complex)])):
+            raise DesignError(
+                f"{where} has no stabilizing solution: the mode {lam:.6g} has no weight in Q = diag({np.diag(Q).tolist()}): "
+                "(Q, A) is not detectable (give the position and the angle weights > 0)"
+            )
 
 
 def equilibrium(params: TwmrParams | None = None, slope: float = 0.0) -> tuple[float, float]:
@@ -85,17 +168,24 @@ def _weights(q, r) -> tuple[np.ndarray, np.ndarray]:
         raise DesignError(
             f"Q must have 4 diagonal entries (for x, xdot, theta, thetadot), got {q.size}"
         )
-    if not np.all(np.isfinite(q)) or np.any(q < 0):
-        raise DesignError(f"Q entries must be finite and non-negative, got {q.tolist()}")
-    r = float(r)
-    if not math.isfinite(r) or r <= 0:
-        raise DesignError(f"R must be positive and finite, got {r!r}")
+    ok = np.isfinite(q) & ((q == 0) | ((q >= MIN_WEIGHT) & (q <= MAX_WEIGHT)))
+    if not np.all(ok):
+        raise DesignError(
+            f"Q entries must each be 0 or in [{MIN_WEIGHT:g}, {MAX_WEIGHT:g}], got {q.tolist()}"
+        )
+    try:
+        r = float(r)
+    except (TypeError, ValueError):
+        raise DesignError(f"R must be a number, got {r!r}") from None
+    if not (math.isfinite(r) and MIN_WEIGHT <= r <= MAX_WEIGHT):
+        raise DesignError(f"R must be in [{MIN_WEIGHT:g}, {MAX_WEIGHT:g}], got {r!r}")
     return np.diag(q), np.array([[r]])
 
 
 def lqr(A: np.ndarray, B: np.ndarray, q=PAPER_Q, r=PAPER_R) -> tuple[np.ndarray, np.ndarray]:
     """Continuous LQR with Drake: gains k (4,) in the paper's convention u = −kᵀe, and S (4×4)."""
     Q, R = _weights(q, r)
+    check_riccati_inputs(A, B, Q, discrete=False, where="continuous LQR")
     try:
         K, S = LinearQuadraticRegulator(np.asarray(A), np.asarray(B).reshape(4, 1), Q, R)
     except RuntimeError as err:
@@ -107,10 +197,7 @@ def lqr(A: np.ndarray, B: np.ndarray, q=PAPER_Q, r=PAPER_R) -> tuple[np.ndarray,
 
 def zoh_discretize(system: LinearSystem, period: float = CONTROLLER_PERIOD) -> LinearSystem:
     """The exact zero-order-hold discretization with Drake's ``DiscreteTimeApproximation``."""
-    period = float(period)
-    if not math.isfinite(period) or period <= 0:
-        raise DesignError(f"period must be positive and finite, got {period!r}")
-    return DiscreteTimeApproximation(system, period)
+    return DiscreteTimeApproximation(system, check_period(period))
 
 
 def _pole_list(poles) -> list[list[float]]:
@@ -176,6 +263,31 @@ class LqrDesign:
         }
 
 
+def _check_closed_loop(A, B, Ad, Bd, K, discrete: bool, q, r, period: float) -> None:
+    """A DesignError unless the loop the design is for is stable with every mode's time constant
+    at most MAX_TIME_CONSTANT: continuous poles of A − BKᵀ with Re s < −1/MAX_TIME_CONSTANT, or
+    ZOH poles of Ad − BdKᵀ with |z| < exp(−period/MAX_TIME_CONSTANT)."""
+    weights = f"Q = diag({np.asarray(q, dtype=float).tolist()}), R = {float(r):g}"
+    if not np.all(np.isfinite(K)):
+        raise DesignError(f"LQR gave non-finite gains {K.tolist()} for {weights}")
+    if discrete:
+        worst = float(np.max(np.abs(np.linalg.eigvals(Ad - np.outer(Bd, K)))))
+        bound = math.exp(-period / MAX_TIME_CONSTANT)
+        if not worst < bound:
+            raise DesignError(
+                f"the discrete LQR loop is not stable in practice (max |z| = {worst:.9f}, needs < "
+                f"{bound:.9f}: time constants <= {MAX_TIME_CONSTANT:g} s) for {weights}"
+            )
+    else:
+        worst = float(np.max(np.real(np.linalg.eigvals(A - np.outer(B, K)))))
+        if not worst < -1.0 / MAX_TIME_CONSTANT:
+            raise DesignError(
+                f"the LQR loop is not stable in practice (max Re s = {worst:.6g} 1/s, needs < "
+                f"{-1.0 / MAX_TIME_CONSTANT:g}: time constants <= {MAX_TIME_CONSTANT:g} s) for "
+                f"{weights}"
+            )
+
+
 def design_lqr(
     params: TwmrParams | None = None,
     slope: float = 0.0,
@@ -208,6 +320,7 @@ def design_lqr(
     Bd = np.array(disc.B()).reshape(-1)
     if discrete:
         Q, R = _weights(q, r)
+        check_riccati_inputs(Ad, Bd, Q, discrete=True, where=f"discrete LQR at {period:g} s")
         try:
             K, S = DiscreteTimeLinearQuadraticRegulator(Ad, Bd.reshape(4, 1), Q, R)
         except RuntimeError as err:
@@ -215,6 +328,8 @@ def design_lqr(
         K = np.asarray(K).reshape(-1)
     else:
         K, S = lqr(A, B, q, r)
+    K = np.asarray(K, dtype=float).reshape(-1)
+    _check_closed_loop(A, B, Ad, Bd, K, discrete, q, r, float(period))
     theta_e, tau_s = equilibrium(params, slope)
     return LqrDesign(
         slope=float(slope),

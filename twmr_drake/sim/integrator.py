@@ -1,15 +1,38 @@
 """The simulator of every closed-loop run (:func:`twmr_drake.sim.runner.simulate` and the push
 solver :mod:`twmr_drake.sim.push`): Drake's error-controlled RK3 (the ``Simulator``'s default), its
 target accuracy, steps never longer than a controller period, and the monitor that stops a run at
-the loop's fall rule."""
+the loop's fall rule, or with an error when the run exceeds its budget of integrator steps or of
+wall-clock time (so that no run hangs: a loop that makes the error control grind to tiny steps ends
+with :class:`~twmr_drake.errors.SimulationError` naming the budget)."""
+
+import time
 
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
-__all__ = ["DEFAULT_ACCURACY", "integrator_accuracy", "configure_integrator", "make_simulator"]
+__all__ = [
+    "DEFAULT_ACCURACY",
+    "MAX_STEPS_BASE",
+    "MAX_STEPS_PER_SECOND",
+    "MAX_WALL_TIME",
+    "integrator_accuracy",
+    "configure_integrator",
+    "make_simulator",
+]
 
 #: Integrator target accuracy (RK3, error-controlled, steps never longer than a controller period).
 DEFAULT_ACCURACY = 1e-6
+
+#: The step budget of one simulator: at simulated time t it may have taken at most
+#: ``MAX_STEPS_BASE + MAX_STEPS_PER_SECOND * t`` integrator steps.  The experiments take about 140
+#: steps per simulated second (one or two per 10 ms period), so this is about 150 times that: only
+#: a run whose error control grinds to steps of ~50 µs or less meets it.
+MAX_STEPS_BASE = 5_000
+MAX_STEPS_PER_SECOND = 20_000
+
+#: The wall-clock budget of one simulator [s] (the longest allowed scenario, under the hardware
+#: profile, takes about a minute).
+MAX_WALL_TIME = 600.0
 
 
 def integrator_accuracy(hardware, accuracy: float | None = None) -> float:
@@ -27,20 +50,51 @@ def configure_integrator(simulator, accuracy: float, period: float) -> None:
     integrator.set_maximum_step_size(float(period))
 
 
-def make_simulator(loop, accuracy: float | None = None, context=None) -> tuple[Simulator, dict]:
+def make_simulator(
+    loop,
+    accuracy: float | None = None,
+    context=None,
+    *,
+    max_steps_per_second: float = MAX_STEPS_PER_SECOND,
+    max_wall_time: float = MAX_WALL_TIME,
+) -> tuple[Simulator, dict]:
     """A Simulator of a built loop (:class:`~twmr_drake.sim.diagram.ClosedLoop`), on ``context``
     if given (else a new one), integrating as :func:`configure_integrator` says, and the dict in
-    which its monitor records ``"t"`` [s] when it stops the run at ``loop.rules.fallen(θ)``."""
+    which its monitor records ``"t"`` [s] when it stops the run at ``loop.rules.fallen(θ)``.
+
+    The monitor also enforces the budgets: more than ``MAX_STEPS_BASE + max_steps_per_second * t``
+    steps at simulated time t [s], or more than ``max_wall_time`` [s] of wall-clock time since the
+    simulator was made, fails the run (``AdvanceTo`` raises RuntimeError) and records the reason
+    under ``"budget"`` (:func:`~twmr_drake.sim.runner.simulate` raises it as a SimulationError).
+    """
     sim = Simulator(loop.diagram) if context is None else Simulator(loop.diagram, context)
     configure_integrator(sim, integrator_accuracy(loop.hardware, accuracy), loop.rules.period)
     xc = loop.plant_context(sim.get_mutable_context()).get_continuous_state_vector()
     fallen = loop.rules.fallen
     fell = {}
+    t0 = sim.get_context().get_time()
+    steps = [0]
+    deadline = time.perf_counter() + float(max_wall_time)
 
     def monitor(context):
         if fallen(xc.GetAtIndex(2)):
             fell["t"] = context.get_time()
             return EventStatus.ReachedTermination(loop.plant, "fell")
+        steps[0] += 1
+        elapsed = context.get_time() - t0
+        if steps[0] > MAX_STEPS_BASE + max_steps_per_second * elapsed:
+            fell["budget"] = (
+                f"the integrator took {steps[0]} steps in {elapsed:.6g} simulated s, more than "
+                f"the budget of {MAX_STEPS_BASE} + {max_steps_per_second:g} per simulated s "
+                "(the loop is stiff or diverging: check the initial state, gains and period)"
+            )
+            return EventStatus.Failed(loop.plant, "step budget exceeded")
+        if steps[0] % 64 == 0 and time.perf_counter() > deadline:
+            fell["budget"] = (
+                f"the run exceeded its wall-clock budget of {max_wall_time:g} s at simulated "
+                f"t = {context.get_time():.6g} s"
+            )
+            return EventStatus.Failed(loop.plant, "wall-clock budget exceeded")
         return EventStatus.DidNothing()
 
     sim.set_monitor(monitor)

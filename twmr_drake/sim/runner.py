@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from twmr_drake.errors import SimulationError
 from twmr_drake.scenarios import Scenario
 from twmr_drake.sim.diagram import ClosedLoop, make_closed_loop
 from twmr_drake.sim.integrator import DEFAULT_ACCURACY, make_simulator
@@ -91,9 +92,16 @@ def simulate(
     root = sim.get_mutable_context()
     loop.plant_context(root).SetContinuousState(np.asarray(scenario.initial_state, dtype=float))
     start = time.perf_counter()
-    sim.Initialize()
-    # One period past the end, so that the command held on the last interval is logged too.
-    sim.AdvanceTo(scenario.duration + period * 1.0000001)
+    try:
+        sim.Initialize()
+        # One period past the end, so that the command held on the last interval is logged too.
+        sim.AdvanceTo(scenario.duration + period * 1.0000001)
+    except RuntimeError as err:  # Drake's integrator (or the budget in make_simulator) gave up
+        t_stop = sim.get_context().get_time()
+        reason = fell.get("budget") or str(err).strip().split(". ")[0].replace("\n", " ")
+        raise SimulationError(
+            f"scenario '{scenario.name}': the simulation stopped at t = {t_stop:.6g} s: {reason}"
+        ) from None
     wall = time.perf_counter() - start
 
     def series(sink):
