@@ -47,9 +47,9 @@ __all__ = [
 
 
 #: The sampling periods a design (and a scenario's controller) accepts [s].  Below 0.1 ms the ZOH
-#: model is numerically the identity; above 0.2 s (5 Hz) the sample is longer than 1.4 time constants
-#: of the open loop's unstable pole (6.886 rad/s): the discretization's Riccati equation becomes
-#: ill-posed (at 2 s it has no finite solution) long before.
+#: model is numerically the identity; above 0.2 s (5 Hz) the sample is longer than 1.4 time
+#: constants of the open loop's unstable pole (6.886 rad/s), and the discretization's Riccati
+#: equation soon becomes ill-posed (at 2 s it has no finite solution).
 MIN_PERIOD = 1e-4
 MAX_PERIOD = 0.2
 
@@ -76,9 +76,7 @@ def check_period(period, name: str = "period") -> float:
     except (TypeError, ValueError):
         raise DesignError(f"{name} must be a number of seconds, got {period!r}") from None
     if not (math.isfinite(value) and MIN_PERIOD <= value <= MAX_PERIOD):
-        raise DesignError(
-            f"{name} must be in [{MIN_PERIOD:g}, {MAX_PERIOD:g}] s, got {period!r}"
-        )
+        raise DesignError(f"{name} must be in [{MIN_PERIOD:g}, {MAX_PERIOD:g}] s, got {period!r}")
     return value
 
 
@@ -103,13 +101,14 @@ def check_riccati_inputs(A, B, Q, *, discrete: bool, where: str = "LQR") -> None
             continue
         if _rank_deficient(np.hstack([lam * eye - A, B.astype(complex)])):
             raise DesignError(
-                f"{where} has no stabilizing solution: the mode {lam:.6g} is not controllable from the torque: (A, B) is not "
-                "stabilizable (check the period and the parameters)"
+                f"{where} has no stabilizing solution: the mode {lam:.6g} is not controllable "
+                "from the torque: (A, B) is not stabilizable (check the period and the parameters)"
             )
         if _rank_deficient(np.vstack([lam * eye - A, np.diag(C).astype(complex)])):
             raise DesignError(
-                f"{where} has no stabilizing solution: the mode {lam:.6g} has no weight in Q = diag({np.diag(Q).tolist()}): "
-                "(Q, A) is not detectable (give the position and the angle weights > 0)"
+                f"{where} has no stabilizing solution: the mode {lam:.6g} has no weight in "
+                f"Q = diag({np.diag(Q).tolist()}): (Q, A) is not detectable (give the position "
+                "and the angle weights > 0)"
             )
 
 

@@ -22,7 +22,6 @@ source::
 """
 
 import dataclasses
-import math
 import types
 import typing
 from collections.abc import Callable
@@ -147,8 +146,9 @@ def check_schema(schema, node, path: str = "") -> None:
         args = typing.get_args(schema)
         if args and args[-1] is not Ellipsis:
             for i, item in enumerate(node.value):
-                check_schema(args[0] if origin is list else args[min(i, len(args) - 1)], item,
-                             f"{path}[{i}]")
+                check_schema(
+                    args[0] if origin is list else args[min(i, len(args) - 1)], item, f"{path}[{i}]"
+                )
         return
     if origin is dict:
         if not isinstance(node, yaml.MappingNode):
