@@ -191,17 +191,23 @@ def test_defaults_when_controller_and_reference_are_absent():
 BAD = {
     "unknown key": ("bogus_key: 1", r"bogus_key"),
     "unknown nested key": ("controller: !Linear {gainz: [1, 2, 3, 4]}", r"gainz"),
-    "zero controller_period": ("controller_period: 0.0", r"controller_period must be positive"),
+    "zero controller_period": (
+        "controller_period: 0.0",
+        r"controller_period must be in \[0.0001, 0.2\] s",
+    ),
     "negative controller_period": (
         "controller_period: -0.01",
-        r"controller_period must be positive",
+        r"controller_period must be in \[0.0001, 0.2\] s",
     ),
-    "nan controller_period": ("controller_period: .nan", r"controller_period must be positive"),
+    "nan controller_period": (
+        "controller_period: .nan",
+        r"controller_period must be in \[0.0001, 0.2\] s",
+    ),
     "period longer than run": (
-        "duration: 0.5\ncontroller_period: 1.0",
+        "duration: 0.05\ncontroller_period: 0.1",
         r"controller_period .* longer than the duration",
     ),
-    "non-positive duration": ("duration: 0", r"duration must be positive"),
+    "non-positive duration": ("duration: 0", r"duration must be in \(0, 600\] s"),
     "unknown controller tag": ("controller: !Bogus {gains: [1, 2, 3, 4]}", r"Bogus"),
     "unknown reference tag": ("reference: !Ramp {position: 0}", r"Ramp"),
     "wrong type (string for float)": ("duration: ten", r"ten"),
@@ -368,7 +374,7 @@ def test_directory_is_not_a_scenario_file(tmp_path):
     "body, match",
     [
         ("name: f\nbogus: 1\n", r"bogus"),
-        ("name: f\ncontroller_period: -1\n", r"controller_period must be positive"),
+        ("name: f\ncontroller_period: -1\n", r"controller_period must be in \[0.0001, 0.2\] s"),
         ("name: f\nslope_deg: 60\n", r"no equilibrium"),
     ],
 )

@@ -12,8 +12,11 @@ sense (a non-positive period, a push outside the run, contradictory settings) fa
 :func:`validate_scenario`.  Both raise :class:`ScenarioError` naming the file and the field.
 """
 
+import dataclasses
 import math
 import re
+import types
+import typing
 from dataclasses import dataclass, field
 from importlib import resources
 
@@ -21,6 +24,7 @@ import yaml
 from pydrake.common.yaml import yaml_dump_typed
 
 from twmr_drake.control.configs import Ftpc, Fuzzy, Linear, Smc
+from twmr_drake.control.design import MAX_PERIOD, MIN_PERIOD
 from twmr_drake.control.references import TrajectoryParams
 from twmr_drake.errors import ScenarioError
 from twmr_drake.model.dynamics import check_slope
@@ -29,6 +33,12 @@ from twmr_drake.model.params import ResistanceModel, TwmrParams
 from twmr_drake.model.typed_yaml import load_typed
 
 __all__ = [
+    "MAX_DURATION",
+    "MAX_SEED",
+    "MAX_INITIAL_STATE",
+    "MAX_PUSH_FORCE",
+    "MAX_PUSH_DISPLACEMENT",
+    "check_seed",
     "Linear",
     "Fuzzy",
     "Ftpc",
@@ -147,6 +157,33 @@ class Scenario:
         return math.radians(self.slope_deg)
 
 
+# ----------------------------------------------------------------------------- bounds
+#: The longest simulated run [s] (the paper's longest experiment is 40 s): a run's memory and time
+#: grow with it (loggers at 100 Hz), so it is bounded.
+MAX_DURATION = 600.0
+
+#: Seeds (a scenario's ``seed``, and every seed option of the commands) are integers in
+#: [0, MAX_SEED]: NumPy and Drake take them as unsigned 32-bit words.
+MAX_SEED = 2**32 - 1
+
+#: |initial_state| bounds [m, m/s, rad, rad/s] (θ's own bound is ``fall_angle_deg``).  A state
+#: beyond them is not a balancing experiment: a rate of 10¹² rad/s only makes the integrator grind.
+MAX_INITIAL_STATE = (100.0, 10.0, math.pi, 50.0)
+
+#: |push.force| [N] (the paper's pushes are 10 N) and push.displacement [m] bounds.
+MAX_PUSH_FORCE = 1.0e4
+MAX_PUSH_DISPLACEMENT = 10.0
+
+
+def check_seed(seed, name: str = "seed", error: type[ValueError] = ScenarioError) -> int:
+    """``seed`` if it is an integer in [0, MAX_SEED] (not a bool, not a float such as 1.7), else
+    ``error`` naming ``name``."""
+    ok = isinstance(seed, int) and not isinstance(seed, bool) and 0 <= seed <= MAX_SEED
+    if not ok:
+        raise error(f"{name} must be an integer in [0, {MAX_SEED}], got {seed!r}")
+    return int(seed)
+
+
 # ----------------------------------------------------------------------------- validation
 def _require(cond: bool, where: str, message: str):
     if not cond:
@@ -159,7 +196,66 @@ def _finite(x) -> bool:
 
 def _numbers(values, n: int, ok=lambda v: True) -> bool:
     """``values`` are ``n`` finite numbers, each ``ok``."""
+    if not isinstance(values, (list, tuple)):
+        return False
     return len(values) == n and all(_finite(v) and ok(v) for v in values)
+
+
+def _type_name(t) -> str:
+    return " or ".join(
+        "null" if a is type(None) else getattr(a, "__name__", str(a))
+        for a in (typing.get_args(t) or (t,))
+    )
+
+
+def _check_value(value, hint, path: str, w: str) -> None:
+    """A value of a scenario built in Python (not from YAML) has its field's type: a finite
+    number for a float, an integer for an int, a list of them, a config of the allowed classes."""
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        args = typing.get_args(hint)
+        if value is None:
+            _require(type(None) in args, w, f"{path} must not be null")
+            return
+        options = [a for a in args if a is not type(None)]
+        if all(dataclasses.is_dataclass(a) for a in options):
+            _require(
+                isinstance(value, tuple(options)),
+                w,
+                f"{path} must be {_type_name(hint)}, got {type(value).__name__}",
+            )
+            return _check_value(value, type(value), path, w)
+        if len(options) == 1:
+            return _check_value(value, options[0], path, w)
+        return
+    if dataclasses.is_dataclass(hint):
+        _require(
+            isinstance(value, hint),
+            w,
+            f"{path} must be {hint.__name__}, got {type(value).__name__}",
+        )
+        hints = typing.get_type_hints(hint)
+        for f in dataclasses.fields(hint):
+            _check_value(getattr(value, f.name), hints[f.name], f"{path}.{f.name}".lstrip("."), w)
+        return
+    if origin is list:
+        _require(isinstance(value, (list, tuple)), w, f"{path} must be a list, got {value!r}"[:200])
+        (item,) = typing.get_args(hint)
+        for i, v in enumerate(value):
+            _check_value(v, item, f"{path}[{i}]", w)
+        return
+    if hint is float:
+        _require(_finite(value), w, f"{path} must be a finite number, got {value!r}"[:200])
+    elif hint is int:
+        _require(
+            isinstance(value, int) and not isinstance(value, bool),
+            w,
+            f"{path} must be an integer, got {value!r}"[:200],
+        )
+    elif hint is bool:
+        _require(isinstance(value, bool), w, f"{path} must be true or false, got {value!r}"[:200])
+    elif hint is str:
+        _require(isinstance(value, str), w, f"{path} must be a string, got {value!r}"[:200])
 
 
 def _check_gains(gains, where: str) -> None:
@@ -177,13 +273,47 @@ _CHOICES = {
 }
 
 
+#: The scenario's own numbers, checked with their ranges in validate_scenario (the other fields are
+#: checked for their types by _check_value first).
+_OWN_CHECKS = (
+    "duration",
+    "slope_deg",
+    "initial_state",
+    "pendulum_reference",
+    "feedforward_torque",
+    "controller_period",
+    "torque_limit",
+    "fall_angle_deg",
+    "seed",
+)
+
+
 def validate_scenario(scenario: Scenario, where: str = "scenario") -> Scenario:
     """Check values that parse but make no sense; raise ScenarioError naming the field."""
+    if not isinstance(scenario, Scenario):
+        raise ScenarioError(f"{where}: must be a Scenario, got {type(scenario).__name__}")
     s = scenario
     w = f"{where} '{s.name}'"
-    for name in ("duration", "controller_period"):
-        v = getattr(s, name)
-        _require(_finite(v) and v > 0, w, f"{name} must be positive, got {v!r}")
+    hints = typing.get_type_hints(Scenario)
+    for f in dataclasses.fields(Scenario):
+        if f.name not in _OWN_CHECKS:
+            _check_value(getattr(s, f.name), hints[f.name], f.name, w)
+    v = s.duration
+    _require(
+        _finite(v) and 0 < v <= MAX_DURATION,
+        w,
+        f"duration must be in (0, {MAX_DURATION:g}] s, got {v!r}",
+    )
+    v = s.controller_period
+    _require(
+        _finite(v) and MIN_PERIOD <= v <= MAX_PERIOD,
+        w,
+        f"controller_period must be in [{MIN_PERIOD:g}, {MAX_PERIOD:g}] s, got {v!r}",
+    )
+    try:
+        check_seed(s.seed)
+    except ScenarioError as err:
+        raise ScenarioError(f"{w}: {err}") from None
     _require(
         s.controller_period <= s.duration,
         w,
@@ -195,6 +325,13 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> Scenario:
         "initial_state must be 4 finite numbers [x, xdot, theta, thetadot], got "
         f"{s.initial_state!r}",
     )
+    for i, (value, bound) in enumerate(zip(s.initial_state, MAX_INITIAL_STATE)):
+        _require(
+            abs(value) <= bound,
+            w,
+            f"initial_state[{i}] must be in [-{bound:g}, {bound:g}] [m, m/s, rad, rad/s], got "
+            f"{value!r}",
+        )
     _require(
         _finite(s.fall_angle_deg) and 0 < s.fall_angle_deg <= 180,
         w,
@@ -292,9 +429,10 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> Scenario:
             "s",
         )
         _require(
-            _finite(p.window) and p.window >= p.duration,
+            _finite(p.window) and p.duration <= p.window <= MAX_DURATION,
             w,
-            f"push.window must be at least push.duration ({p.duration} s), got {p.window!r}",
+            f"push.window must be in [push.duration ({p.duration} s), {MAX_DURATION:g}] s, got "
+            f"{p.window!r}",
         )
         _validate_push_size(p, w)
     return s
@@ -314,12 +452,17 @@ def _validate_push_size(p: Push, w: str) -> None:
         "push needs push.force [N] or push.displacement [m]",
     )
     if p.force is not None:
-        _require(_finite(p.force), w, f"push.force must be finite, got {p.force!r}")
+        _require(
+            _finite(p.force) and abs(p.force) <= MAX_PUSH_FORCE,
+            w,
+            f"push.force must be in [-{MAX_PUSH_FORCE:g}, {MAX_PUSH_FORCE:g}] N, got {p.force!r}",
+        )
     else:
         _require(
-            _finite(p.displacement) and p.displacement > 0,
+            _finite(p.displacement) and 0 < p.displacement <= MAX_PUSH_DISPLACEMENT,
             w,
-            f"push.displacement must be a positive number of metres, got {p.displacement!r}",
+            f"push.displacement must be in (0, {MAX_PUSH_DISPLACEMENT:g}] m, got "
+            f"{p.displacement!r}",
         )
         _require(
             p.resolved is None,

@@ -47,6 +47,7 @@ from twmr_drake.scenarios import (
     Scenario,
     ScenarioError,
     Trajectory,
+    check_seed,
     validate_scenario,
 )
 from twmr_drake.sim.push import resolve_push
@@ -176,7 +177,7 @@ def make_closed_loop(
             ),
             push_trajectory,
             profile=hardware,
-            seed=scenario.seed if seed is None else int(seed),
+            seed=scenario.seed if seed is None else check_seed(seed),
         )
     if hardware is None:
         hardware = load_profile("nominal")
@@ -187,7 +188,7 @@ def make_closed_loop(
             "hardware must be a HardwareConfig, a profile name or None, got "
             f"{type(hardware).__name__}"
         )
-    seed = scenario.seed if seed is None else int(seed)
+    seed = scenario.seed if seed is None else check_seed(seed)
     theta_r, tau_s = operating_point(scenario)
     builder = DiagramBuilder()
     # The profile may move drive friction into the drive train and add the reflected rotor inertia.
