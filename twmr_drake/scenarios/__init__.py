@@ -431,8 +431,8 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> Scenario:
         _require(
             _finite(p.window) and p.duration <= p.window <= MAX_DURATION,
             w,
-            f"push.window must be in [push.duration ({p.duration} s), {MAX_DURATION:g}] s, got "
-            f"{p.window!r}",
+            f"push.window must be at least push.duration ({p.duration} s) and at most "
+            f"{MAX_DURATION:g} s, got {p.window!r}",
         )
         _validate_push_size(p, w)
     return s
@@ -461,8 +461,8 @@ def _validate_push_size(p: Push, w: str) -> None:
         _require(
             _finite(p.displacement) and 0 < p.displacement <= MAX_PUSH_DISPLACEMENT,
             w,
-            f"push.displacement must be in (0, {MAX_PUSH_DISPLACEMENT:g}] m, got "
-            f"{p.displacement!r}",
+            "push.displacement must be a positive number of metres, got "
+            f"{p.displacement!r} (at most {MAX_PUSH_DISPLACEMENT:g})",
         )
         _require(
             p.resolved is None,
