@@ -39,11 +39,13 @@ gap δ, rotor rate] as set at t_k for the period that starts.
 """
 
 import copy
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import yaml
 from pydrake.common.yaml import yaml_dump_typed
 from pydrake.systems.framework import InputPort, OutputPort
 from pydrake.systems.primitives import (
@@ -74,6 +76,7 @@ __all__ = [
     "add_hardware",
     "make_drivetrain_logic",
     "resolve_plant_config",
+    "PROFILE_SECTIONS",
     "load_profile",
     "load_profile_text",
     "dump_profile",
@@ -494,6 +497,36 @@ def builtin_profile_names() -> list[str]:
     return sorted(p.stem for p in PROFILE_DIR.glob("*.yaml"))
 
 
+#: The sections a profile *file* must give (only ``integrator_accuracy`` may be left out: null,
+#: the simulator's default).  A file that lacks one is refused, naming it, rather than run with that
+#: section's defaults: a truncated or partial profile would otherwise read as a whole one.
+PROFILE_SECTIONS = tuple(
+    f.name for f in dataclasses.fields(HardwareConfig) if f.name != "integrator_accuracy"
+)
+
+
+def _check_complete(text: str, source: str) -> None:
+    """A profile file ends with a newline (a file cut short mid-line does not) and names every
+    section of :data:`PROFILE_SECTIONS`."""
+    if text and not text.endswith("\n"):
+        raise HardwareConfigError(
+            f"hardware profile {source} does not end with a newline: truncated? (the last line "
+            f"is {text.splitlines()[-1][:60]!r})"
+        )
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError:
+        return  # load_typed reports it with its line
+    if not isinstance(data, dict):
+        return  # load_typed reports the shape
+    missing = [name for name in PROFILE_SECTIONS if name not in data]
+    if missing:
+        raise HardwareConfigError(
+            f"hardware profile {source} lacks the section(s) {', '.join(missing)}: a profile "
+            "file gives every section (" + ", ".join(PROFILE_SECTIONS) + "); truncated?"
+        )
+
+
 def _load(**kwargs) -> HardwareConfig:
     return load_typed(
         HardwareConfig,
@@ -507,7 +540,9 @@ def _load(**kwargs) -> HardwareConfig:
 def load_profile(name_or_path) -> HardwareConfig:
     """A hardware profile by built-in name ("nominal", "hardware") or by YAML file path.
 
-    Raises HardwareConfigError for an unknown name, a missing file, an unknown key or a bad value.
+    Raises HardwareConfigError for an unknown name, a missing file, a file that lacks a section of
+    :data:`PROFILE_SECTIONS` or its final newline (truncated), an unknown or repeated key or a bad
+    value.
     """
     text = str(name_or_path)
     if "/" not in text and not text.endswith((".yaml", ".yml")):
@@ -517,12 +552,13 @@ def load_profile(name_or_path) -> HardwareConfig:
                 f"unknown hardware profile {text!r}; built-in: {', '.join(names)} "
                 "(or give a path to a .yaml file)"
             )
-        return _load(path=PROFILE_DIR / f"{text}.yaml")
-    return _load(path=text)
+        return _load(path=PROFILE_DIR / f"{text}.yaml", check_text=_check_complete)
+    return _load(path=text, check_text=_check_complete)
 
 
 def load_profile_text(text: str) -> HardwareConfig:
-    """A hardware profile from YAML text."""
+    """A hardware profile from YAML text; unlike a profile file, the text may give only some
+    sections (the others take the defaults of :class:`HardwareConfig`, which are ideal)."""
     return _load(text=text)
 
 
