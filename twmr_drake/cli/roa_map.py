@@ -9,14 +9,9 @@ profile uses the vectorized batch evaluator; a hardware profile runs the Drake d
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
-import numpy as np
-
+from twmr_drake.analysis.roa import certificates
 from twmr_drake.cli import args as cli
 from twmr_drake.control.registry import CONTROLLER_NAMES
-from twmr_drake.errors import CertificateError
 from twmr_drake.hardware.system import load_profile
 from twmr_drake.io.roa_plots import write_roa_maps
 from twmr_drake.model.serialize import json_text
@@ -55,13 +50,8 @@ def register(subparsers) -> None:
 
 
 def _certificate(path: str) -> dict:
-    """A certificate JSON file given with --certificate (controller, S and rho are needed)."""
-    try:
-        data = json.loads(Path(path).read_text())
-        _ = data["controller"], np.asarray(data["S"], float), float(data["rho"])
-    except (OSError, ValueError, KeyError, TypeError) as err:
-        raise CertificateError(f"cannot read certificate {path}: {err}") from None
-    return data
+    """A certificate JSON file given with --certificate (checked: shape, finite values, rho > 0)."""
+    return certificates.load_certificate_data(path)
 
 
 def run(args) -> int:

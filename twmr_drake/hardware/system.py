@@ -563,5 +563,11 @@ def load_profile_text(text: str) -> HardwareConfig:
 
 
 def dump_profile(config: HardwareConfig) -> str:
-    """The profile as YAML (round-trips through :func:`load_profile_text`)."""
-    return yaml_dump_typed(config)
+    """The profile as YAML (round-trips through :func:`load_profile_text`, and, written to a file,
+    :func:`load_profile`: every section of :data:`PROFILE_SECTIONS` is written, a null one as
+    ``null``, which ``yaml_dump_typed`` would leave out)."""
+    text = yaml_dump_typed(config)
+    for name in PROFILE_SECTIONS:
+        if getattr(config, name) is None:
+            text += f"{name}: null\n"
+    return text

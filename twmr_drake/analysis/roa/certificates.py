@@ -41,6 +41,7 @@ import math
 import os
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from pydrake.math import RealContinuousLyapunovEquation
@@ -67,6 +68,9 @@ __all__ = [
     "CONTROLLERS",
     "UNAVAILABLE",
     "REQUIRED_KEYS",
+    "MAX_CERTIFICATE_BYTES",
+    "check_certificate_data",
+    "load_certificate_data",
     "Certificate",
     "lyapunov_matrix",
     "certify_linear",
@@ -122,6 +126,83 @@ _MODEL = (
     "push; exact trigonometric dynamics with rigorous Taylor-remainder enclosures of sin/cos "
     "(the mass-matrix determinant multiplied through)"
 )
+
+
+#: The largest certificate JSON file read [bytes] (one is a few kB).
+MAX_CERTIFICATE_BYTES = 1024 * 1024
+
+
+def check_certificate_data(
+    data, *, source: str = "certificate JSON", require_positive: bool = True
+) -> dict:
+    """``data`` if it is a certificate's JSON dict that can be drawn and used, else a
+    CertificateError naming ``source`` and the field: the :data:`REQUIRED_KEYS`; ``controller`` a
+    known name (:data:`CONTROLLERS`); ``state_order`` 2 or 4 names; ``equilibrium`` that many
+    finite numbers; ``S`` a finite, symmetric, positive-definite n×n matrix; ``rho`` finite and > 0
+    (>= 0 with ``require_positive=False``: a certificate that certified nothing has rho = 0, and is
+    never drawn as certified)."""
+
+    def fail(message: str):
+        raise CertificateError(f"{source}: {message}")
+
+    if not isinstance(data, dict):
+        fail(f"must be a JSON object, got {type(data).__name__}")
+    missing = [k for k in REQUIRED_KEYS if k not in data]
+    if missing:
+        fail(f"lacks keys {missing}")
+    if data["controller"] not in CONTROLLERS:
+        fail(f"controller must be one of {', '.join(CONTROLLERS)}, got {data['controller']!r}")
+    order = data["state_order"]
+    if not (isinstance(order, list) and len(order) in (2, 4)):
+        fail(f"state_order must be a list of 2 or 4 state names, got {order!r}"[:200])
+    n = len(order)
+
+    def array(key, shape):
+        try:
+            value = np.asarray(data[key], dtype=float)
+        except (TypeError, ValueError):
+            fail(f"{key} must be numbers, got {data[key]!r}"[:200])
+        if value.shape != shape:
+            fail(f"{key} must have shape {shape} (state_order has {n} states), got {value.shape}")
+        if not np.all(np.isfinite(value)):
+            fail(f"{key} must be finite, got {value.tolist()}")
+        return value
+
+    array("equilibrium", (n,))
+    S = array("S", (n, n))
+    if not np.allclose(S, S.T, rtol=1e-9, atol=1e-12 * max(1.0, float(np.abs(S).max()))):
+        fail("S must be symmetric")
+    if not float(np.linalg.eigvalsh(S).min()) > 0:
+        fail("S must be positive definite (the level sets of V = x^T S x are ellipsoids)")
+    rho = data["rho"]
+    if isinstance(rho, bool) or not isinstance(rho, (int, float)) or not math.isfinite(rho):
+        fail(f"rho must be a finite number, got {rho!r}")
+    if require_positive and not rho > 0:
+        fail(f"rho must be > 0 (a certified level; 0 means nothing was certified), got {rho!r}")
+    if not rho >= 0:
+        fail(f"rho must be >= 0, got {rho!r}")
+    return data
+
+
+def load_certificate_data(path) -> dict:
+    """The JSON dict of a certificate file (``roa_<controller>.json``, as ``roa --out`` writes)
+    that can be overlaid on a map: :func:`check_certificate_data` with rho > 0."""
+    path = Path(path)
+    try:
+        if path.stat().st_size > MAX_CERTIFICATE_BYTES:
+            raise CertificateError(
+                f"certificate {path}: larger than {MAX_CERTIFICATE_BYTES} bytes: not a certificate"
+            )
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as err:
+        raise CertificateError(f"cannot read certificate {path}: {err.strerror or err}") from None
+    except UnicodeDecodeError:
+        raise CertificateError(f"cannot read certificate {path}: not UTF-8 text") from None
+    except json.JSONDecodeError as err:
+        raise CertificateError(
+            f"cannot read certificate {path}: not JSON (line {err.lineno}: {err.msg}): truncated?"
+        ) from None
+    return check_certificate_data(data, source=f"certificate {path}")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -211,10 +292,10 @@ class Certificate:
         return json.dumps(jsonable(self.to_dict()), **({"indent": 2} | kwargs))
 
     @classmethod
-    def from_dict(cls, data: dict) -> Certificate:
-        missing = [k for k in REQUIRED_KEYS if k not in data]
-        if missing:
-            raise CertificateError(f"certificate JSON lacks keys {missing}")
+    def from_dict(cls, data: dict, *, source: str = "certificate JSON") -> Certificate:
+        """A certificate from its JSON dict, checked by :func:`check_certificate_data` (rho may be
+        0: nothing certified)."""
+        check_certificate_data(data, source=source, require_positive=False)
         return cls(
             controller=data["controller"],
             assumptions=dict(data["assumptions"]),
