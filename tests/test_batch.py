@@ -298,10 +298,10 @@ def test_roa_map_command(tmp_path, capsys):
     "argv, fragment, code",
     [
         (["roa-map"], "required", None),
-        (["roa-map", "--controller", "lqr", "--grid", "abc"], "invalid int", None),
+        (["roa-map", "--controller", "lqr", "--grid", "abc"], "not an integer", None),
         (["roa-map", "--controller", "pid"], "unknown controller pid", 2),
-        (["roa-map", "--controller", "lqr", "--grid", "1"], "--grid", 2),
-        (["roa-map", "--controller", "lqr", "--duration", "-1"], "--duration", 2),
+        (["roa-map", "--controller", "lqr", "--grid", "1"], "--grid", None),
+        (["roa-map", "--controller", "lqr", "--duration", "-1"], "--duration", None),
         (["roa-map", "--controller", "lqr", "--profile", "nosuch"], "unknown hardware profile", 2),
     ],
 )

@@ -280,6 +280,10 @@ def _parser():
     ],
 )
 def test_cli_rejects_bad_arguments(argv, tmp_path):
+    if argv[1] in ("--budget", "--workers", "--robust-top", "--verdict-seeds"):
+        with pytest.raises(SystemExit):  # out of its range: refused by the option's type
+            _parser().parse_args(argv + ["--out", str(tmp_path)])
+        return
     args = _parser().parse_args(argv + ["--out", str(tmp_path)])
     with pytest.raises((CliError, TwmrError)):  # a bad argument, or the library's own error
         args.func(args)
@@ -290,7 +294,9 @@ def test_cli_bad_budget_exits_2_through_main(tmp_path, capsys, monkeypatch):
 
     if calibrate not in cli._COMMAND_MODULES:
         monkeypatch.setattr(cli, "_COMMAND_MODULES", cli._COMMAND_MODULES + (calibrate,))
-    assert cli.main(["calibrate", "--budget", "0", "--out", str(tmp_path)]) == 2
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["calibrate", "--budget", "0", "--out", str(tmp_path)])
+    assert exc.value.code == 2
     assert "--budget" in capsys.readouterr().err
     with pytest.raises(SystemExit) as exc:  # not an integer: argparse's own error, also status 2
         cli.main(["calibrate", "--budget", "many"])

@@ -68,7 +68,7 @@ def test_bad_arguments_exit_2_with_one_line(capsys, argv, fragment):
     "argv, fragment",
     [
         (["design", "--slope-deg", "70"], "no equilibrium"),
-        (["design", "--r", "-1"], "R must be positive"),
+        (["design", "--r", "-1"], "R must be in [1e-06, 1e+06]"),
         (["design", "--q", "1", "-1", "1", "1"], "Q entries"),
     ],
 )
@@ -185,10 +185,13 @@ def test_shared_options_and_checks():
     cli.add_workers(p, 2, "worker processes (default 2)")
     helps = {a.dest: a.help for a in p._actions}
     assert helps["out"] == "output directory (default ./results/x)"
-    args = p.parse_args(["--profile", "hardware", "--profile", "hardware", "--workers", "0"])
+    with pytest.raises(SystemExit):  # --workers is an integer in [1, MAX_WORKERS]
+        p.parse_args(["--workers", "0"])
+    args = p.parse_args(["--profile", "hardware", "--profile", "hardware", "--workers", "3"])
     assert args.out == "results/x" and args.json is False and args.profile == ["hardware"] * 2
     assert cli.check_profiles(args.profile) == ("hardware",)
-    assert cli.option_values(args, "out", "workers") == {"out": "results/x", "workers": 0}
+    assert cli.option_values(args, "out", "workers") == {"out": "results/x", "workers": 3}
+    args.workers = 0
     with pytest.raises(cli.CliError, match=r"^--workers must be at least 1, got 0$"):
         cli.check_options(args, "workers", minimum=1)
     args.workers, args.duration, args.limit = 1, -1.0, None

@@ -144,8 +144,8 @@ def test_report_has_a_row_per_experiment(reproduced):
         (["reproduce", "--profile", "hardwarez"], "unknown profile hardwarez"),
         (["reproduce", "--bogus"], "unrecognized arguments"),
         (["bench", "--only", "fig1"], "unknown experiment(s) fig1"),
-        (["bench", "--only", "fig7", "--repeats", "0"], "--repeats must be at least 1"),
-        (["bench", "--repeats", "two"], "invalid int value"),
+        (["bench", "--only", "fig7", "--repeats", "0"], "--repeats: must be in [1, 20]"),
+        (["bench", "--repeats", "two"], "--repeats: not an integer"),
         (["bench", "--profile", "hardwarez", "--only", "fig7"], "unknown profile hardwarez"),
     ],
 )

@@ -83,7 +83,7 @@ def test_default_config_loads_and_round_trips():
             "parameters.backlash_width exists only in the Drake hardware",
         ),
         ("controllers: [lqr, pid]", "controllers: unknown 'pid'"),
-        ("samples: 0", "samples must be a positive integer"),
+        ("samples: 0", "samples must be an integer in [1, 100000]"),
         ("initial_states: {low: [0, 0, 0], high: [0, 0, 0, 0]}", "initial_states.low"),
         ("model: real", "model must be"),
         ("settle: {hold: 20.0}", "settle.hold"),
@@ -190,10 +190,10 @@ def test_sweep_command_writes_results(tmp_path, capsys):
 @pytest.mark.parametrize(
     "argv, fragment, code",
     [
-        (["sweep", "--samples", "x"], "invalid int", None),
+        (["sweep", "--samples", "x"], "not an integer", None),
         (["sweep", "--backend", "ray"], "invalid choice", None),
-        (["sweep", "--samples", "0"], "--samples", 2),
-        (["sweep", "--workers", "0"], "--workers", 2),
+        (["sweep", "--samples", "0"], "--samples", None),
+        (["sweep", "--workers", "0"], "--workers", None),
         (["sweep", "--scheduler", "tcp://127.0.0.1:1"], "--scheduler needs --backend dask", 2),
         (["sweep", "--config", "/nonexistent.yaml"], "not found", 2),
         (["sweep", "--controllers", "lqr,pid"], "unknown 'pid'", 2),

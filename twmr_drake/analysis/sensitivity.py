@@ -61,7 +61,7 @@ from twmr_drake.analysis.calibration import (
     validate_box,
     values_of,
 )
-from twmr_drake.analysis.pool import process_map
+from twmr_drake.analysis.pool import MAX_WORKERS, process_map
 from twmr_drake.errors import CalibrationError
 from twmr_drake.hardware.system import HardwareConfig, dump_profile, load_profile
 
@@ -117,7 +117,6 @@ MORRIS_LEVELS = 4
 #: Upper limits of the arguments (the study's cost grows linearly with each).
 MAX_POINTS = 21
 MAX_TRAJECTORIES = 50
-MAX_WORKERS = 32
 
 
 def parameter_names(box: Sequence[Parameter] = DEFAULT_BOX) -> list[str]:

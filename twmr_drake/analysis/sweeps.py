@@ -54,10 +54,12 @@ from twmr_drake.hardware.system import load_profile
 from twmr_drake.model.params import TwmrParams
 from twmr_drake.model.serialize import json_text
 from twmr_drake.model.typed_yaml import load_typed
+from twmr_drake.scenarios import MAX_DURATION, MAX_SEED
 from twmr_drake.sim.metrics import SETTLE_BAND_THETA, SETTLE_BAND_X, SETTLE_HOLD
 from twmr_drake.sim.runner import simulate
 
 __all__ = [
+    "MAX_SAMPLES",
     "Distribution",
     "ParameterErrors",
     "InitialStates",
@@ -82,6 +84,10 @@ __all__ = [
 #: Two-sided 95 % standard normal quantile.
 Z95 = 1.959963984540054
 #: The shipped default sweep.
+#: The most Monte Carlo samples per controller a sweep runs (each sample's outcome is kept in
+#: memory and in sweep.json, a few hundred bytes each).
+MAX_SAMPLES = 100_000
+
 DEFAULT_CONFIG_PATH = Path(__file__).resolve().parent / "sweep_default.yml"
 
 
@@ -177,14 +183,14 @@ def _finite(v) -> bool:
 def validate_config(config: SweepConfig, where: str = "sweep config") -> SweepConfig:
     """Check values that parse but make no sense; raise SweepConfigError naming the field."""
     c = config
-    for name, minimum, kind in (
-        ("seed", 0, "non-negative"),
-        ("samples", 1, "positive"),
-        ("block_size", 1, "positive"),
+    for name, minimum, maximum in (
+        ("seed", 0, MAX_SEED),
+        ("samples", 1, MAX_SAMPLES),
+        ("block_size", 1, MAX_SAMPLES),
     ):
         v = getattr(c, name)
-        if not isinstance(v, int) or isinstance(v, bool) or v < minimum:
-            _fail(where, f"{name} must be a {kind} integer, got {v!r}")
+        if not isinstance(v, int) or isinstance(v, bool) or not minimum <= v <= maximum:
+            _fail(where, f"{name} must be an integer in [{minimum}, {maximum}], got {v!r}")
     if not c.controllers:
         _fail(where, "controllers must name at least one controller")
     bad = [n for n in c.controllers if n not in CONTROLLER_NAMES]
@@ -196,8 +202,8 @@ def validate_config(config: SweepConfig, where: str = "sweep config") -> SweepCo
         )
     if len(set(c.controllers)) != len(c.controllers):
         _fail(where, f"controllers must not repeat a name, got {c.controllers!r}")
-    if not (_finite(c.duration) and c.duration > 0):
-        _fail(where, f"duration must be positive [s], got {c.duration!r}")
+    if not (_finite(c.duration) and 0 < c.duration <= MAX_DURATION):
+        _fail(where, f"duration must be in (0, {MAX_DURATION:g}] s, got {c.duration!r}")
     if c.torque_limit is not None and not (_finite(c.torque_limit) and c.torque_limit > 0):
         _fail(where, f"torque_limit must be positive [N m] or null, got {c.torque_limit!r}")
     if not (_finite(c.fall_angle_deg) and 0 < c.fall_angle_deg <= 180):

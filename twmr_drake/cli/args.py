@@ -8,8 +8,10 @@ import math
 from pathlib import Path
 
 from twmr_drake.analysis.experiments import PROFILES
+from twmr_drake.analysis.pool import MAX_WORKERS
 from twmr_drake.errors import OutputError
 from twmr_drake.io.report import PAPER_EXPERIMENTS
+from twmr_drake.scenarios import MAX_DURATION, MAX_SEED
 
 __all__ = [
     "CliError",
@@ -25,11 +27,39 @@ __all__ = [
     "float_argument",
     "finite_float",
     "int_argument",
+    "seed_argument",
+    "duration_argument",
+    "workers_argument",
+    "MAX_REPEATS",
+    "MAX_BENCH_SAMPLES",
+    "MAX_MONTECARLO_SAMPLES",
+    "MAX_CHECK_SAMPLES",
+    "MAX_MAP_SAMPLES",
+    "MAX_GRID",
+    "MAX_HARDWARE_GRID",
+    "MAX_SEEDS",
+    "MAX_BUDGET",
+    "MAX_ROBUST_TOP",
     "experiment_names",
     "check_profiles",
     "comma_list",
     "output_directory",
 ]
+
+
+# ----------------------------------------------------------------------------- limits
+# Upper bounds of the commands' counts that no library function enforces (every bound of the
+# package, with its home: docs/limits.md).  Each command's cost grows linearly with its count.
+MAX_REPEATS = 20  # bench --repeats
+MAX_BENCH_SAMPLES = 1_000_000  # bench --roa --samples (fast evaluator, ~10^4 trajectories/s)
+MAX_MONTECARLO_SAMPLES = 2_000  # bench --roa --montecarlo-samples (Drake, ~40 trajectories/s)
+MAX_CHECK_SAMPLES = 100_000  # roa --check --samples
+MAX_MAP_SAMPLES = 100_000  # roa-map --samples
+MAX_GRID = 1001  # roa-map --grid, nominal profile (batch evaluator: 2 * N^2 runs)
+MAX_HARDWARE_GRID = 41  # roa-map --grid under a hardware profile (one Drake run per point)
+MAX_SEEDS = 100  # reproduce --seeds, calibrate --verdict-seeds and --robustness-seeds
+MAX_BUDGET = 5_000  # calibrate --budget (each candidate ~4-8 s of CPU)
+MAX_ROBUST_TOP = 50  # calibrate --robust-top
 
 
 class CliError(Exception):
@@ -83,8 +113,10 @@ def add_json(p, help: str = "print one JSON object") -> None:
     p.add_argument("--json", action="store_true", help=help)
 
 
-def add_workers(p, default: int, help: str, type=int) -> None:
-    """``--workers W``: worker processes; :func:`check_options` checks it."""
+def add_workers(p, default: int, help: str, type=None) -> None:
+    """``--workers W``: worker processes, an integer in [1, MAX_WORKERS] (``type``, default
+    :func:`workers_argument`)."""
+    type = type or workers_argument
     p.add_argument("--workers", type=type, default=default, metavar="W", help=help)
 
 
@@ -142,20 +174,36 @@ def float_argument(*, positive: bool = False, maximum: float | None = None):
 finite_float = float_argument()
 
 
-def int_argument(*, minimum: int | None = None):
-    """An argparse ``type`` for an integer (optionally ≥ ``minimum``): "not an integer: 'x'",
-    "must be >= M: 'x'"."""
+def int_argument(*, minimum: int | None = None, maximum: int | None = None):
+    """An argparse ``type`` for an integer (optionally ≥ ``minimum``, ≤ ``maximum``): "not an
+    integer: 'x'", "must be >= M: 'x'", "must be in [M, N]: 'x'"."""
 
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if (
+            maximum is not None
+            and not (minimum is None or minimum <= value)
+            or (maximum is not None and value > maximum)
+        ):
+            raise argparse.ArgumentTypeError(f"must be in [{minimum}, {maximum}]: {text!r}")
         if minimum is not None and value < minimum:
             raise argparse.ArgumentTypeError(f"must be >= {minimum}: {text!r}")
         return value
 
     return parse
+
+
+#: A seed option: an integer in [0, MAX_SEED] (twmr_drake.scenarios.MAX_SEED).
+seed_argument = int_argument(minimum=0, maximum=MAX_SEED)
+
+#: A --workers option: an integer in [1, MAX_WORKERS] (twmr_drake.analysis.pool.MAX_WORKERS).
+workers_argument = int_argument(minimum=1, maximum=MAX_WORKERS)
+
+#: A simulated duration [s] in (0, MAX_DURATION] (twmr_drake.scenarios.MAX_DURATION).
+duration_argument = float_argument(maximum=MAX_DURATION)
 
 
 def comma_list(text: str) -> list[str]:

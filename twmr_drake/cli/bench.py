@@ -22,7 +22,13 @@ def register(subparsers) -> None:
         help="a comma-separated subset of the paper's experiments (default: all but fig18)",
     )
     cli.add_profiles(p)
-    p.add_argument("--repeats", type=int, default=3, metavar="N", help="best of N runs (default 3)")
+    p.add_argument(
+        "--repeats",
+        type=cli.int_argument(minimum=1, maximum=cli.MAX_REPEATS),
+        default=3,
+        metavar="N",
+        help="best of N runs (default 3)",
+    )
     cli.add_json(p)
     p.add_argument(
         "--floor",
@@ -35,12 +41,18 @@ def register(subparsers) -> None:
         action="store_true",
         help="measure the fast many-loop evaluator against Drake's MonteCarloSimulation instead",
     )
-    for flag, default, what in (
-        ("--samples", 20000, "trajectories for the fast evaluator"),
-        ("--montecarlo-samples", 40, "trajectories for MonteCarloSimulation"),
+    for flag, default, maximum, what in (
+        ("--samples", 20000, cli.MAX_BENCH_SAMPLES, "trajectories for the fast evaluator"),
+        (
+            "--montecarlo-samples",
+            40,
+            cli.MAX_MONTECARLO_SAMPLES,
+            "trajectories for MonteCarloSimulation",
+        ),
     ):
-        help = f"--roa: {what} (default {default})"
-        p.add_argument(flag, type=int, default=default, metavar="N", help=help)
+        help = f"--roa: {what}, 1-{maximum} (default {default})"
+        count = cli.int_argument(minimum=1, maximum=maximum)
+        p.add_argument(flag, type=count, default=default, metavar="N", help=help)
     cli.add_workers(p, 2, "--roa: worker processes of the fast evaluator (default 2)")
 
 

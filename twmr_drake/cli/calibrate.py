@@ -8,6 +8,7 @@ DIR/calibration.md, and optionally the chosen profile (``--write-profile``).
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 from twmr_drake.analysis import calibration
@@ -29,14 +30,19 @@ def register(subparsers) -> None:
         "DIR/calibration.json and DIR/calibration.md."
     )
     p = cli.add_command(subparsers, "calibrate", run, __doc__, description)
-    count = cli.int_argument()
     help = (
         "number of candidates simulated (default 120; each is the 4 fit experiments, ~4-8 s of CPU)"
     )
-    p.add_argument("--budget", type=count, default=120, metavar="N", help=help)
+    p.add_argument(
+        "--budget",
+        type=cli.int_argument(minimum=1, maximum=cli.MAX_BUDGET),
+        default=120,
+        metavar="N",
+        help=help,
+    )
     help = "candidate-generator seed (default 0)"
-    p.add_argument("--seed", type=count, default=0, metavar="S", help=help)
-    cli.add_workers(p, 2, "worker processes (default 2)", type=count)
+    p.add_argument("--seed", type=cli.seed_argument, default=0, metavar="S", help=help)
+    cli.add_workers(p, 2, "worker processes (default 2)")
     cli.add_out(p, "calibration")
     p.add_argument(
         "--sensitivity",
@@ -89,7 +95,13 @@ def register(subparsers) -> None:
         f"choose the best score; default {robust})",
     )
     help = "how many of the best distinct candidates the robustness check re-runs (default 4)"
-    p.add_argument("--robust-top", type=count, default=4, metavar="K", help=help)
+    p.add_argument(
+        "--robust-top",
+        type=cli.int_argument(minimum=1, maximum=cli.MAX_ROBUST_TOP),
+        default=4,
+        metavar="K",
+        help=help,
+    )
     help = (
         "the chosen profile's verdicts over sensor-noise seeds 0..N-1 for the fit, validation and "
         "not-fitted experiments, plus the default seed at integrator accuracy / 10 (default "
@@ -97,7 +109,7 @@ def register(subparsers) -> None:
     )
     p.add_argument(
         "--verdict-seeds",
-        type=count,
+        type=cli.int_argument(minimum=0, maximum=cli.MAX_SEEDS),
         default=len(calibration.VERDICT_SEEDS),
         metavar="N",
         help=help,
@@ -117,10 +129,13 @@ def run(args) -> int:
             flag = "--" + name.replace("_", "-")
             raise cli.CliError(f"{flag} must be in [0, 1), got {getattr(args, name)}")
     try:
-        seeds = [int(s) for s in str(args.robustness_seeds).split(",") if s.strip()]
-    except ValueError:
+        seeds = [cli.seed_argument(s) for s in str(args.robustness_seeds).split(",") if s.strip()]
+        if len(seeds) > cli.MAX_SEEDS:
+            raise ValueError
+    except (ValueError, argparse.ArgumentTypeError):
         raise cli.CliError(
-            f"--robustness-seeds must be comma-separated integers, got {args.robustness_seeds!r}"
+            f"--robustness-seeds must be at most {cli.MAX_SEEDS} comma-separated integers in [0, "
+            f"{cli.MAX_SEED}], got {args.robustness_seeds!r}"
         ) from None
     experiments = calibration.DEFAULT_EXPERIMENTS
     if args.only is not None:

@@ -27,7 +27,7 @@ def register(subparsers) -> None:
     )
     p.add_argument(
         "--seeds",
-        type=cli.int_argument(minimum=1),
+        type=cli.int_argument(minimum=1, maximum=cli.MAX_SEEDS),
         default=DEFAULT_SEEDS,
         metavar="N",
         help=f"sensor-noise seeds per verdict under a noisy profile (default {DEFAULT_SEEDS}: the "
@@ -38,7 +38,6 @@ def register(subparsers) -> None:
         None,
         f"worker processes (default one per core, here {os.cpu_count()}; 1: all in this process, "
         "the same results)",
-        type=cli.int_argument(minimum=1),
     )
     p.add_argument(
         "--explain",

@@ -59,7 +59,7 @@ def register(subparsers) -> None:
     )
     p.add_argument(
         "--samples",
-        type=cli.int_argument(minimum=2),
+        type=cli.int_argument(minimum=2, maximum=cli.MAX_CHECK_SAMPLES),
         default=1200,
         metavar="N",
         help="states for --check (half inside, half in the 0.95-1.0 shell; default 1200)",

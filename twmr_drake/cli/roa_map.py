@@ -25,18 +25,36 @@ def register(subparsers) -> None:
     help = f"controller(s) ({', '.join(CONTROLLER_NAMES)}) or 'all'"
     p.add_argument("--controller", required=True, metavar="NAME[,NAME...]", help=help)
     help = "points per axis (default 41 for the nominal profile, 9 for a hardware profile)"
-    p.add_argument("--grid", type=int, default=None, metavar="N", help=help)
+    p.add_argument(
+        "--grid",
+        type=cli.int_argument(minimum=2, maximum=cli.MAX_GRID),
+        default=None,
+        metavar="N",
+        help=help,
+    )
     cli.add_out(p, "results/roa_map")
     cli.add_profiles(p)
     help = "simulated seconds per point (default 10)"
-    p.add_argument("--duration", type=cli.finite_float, default=10.0, metavar="S", help=help)
+    p.add_argument("--duration", type=cli.duration_argument, default=10.0, metavar="S", help=help)
     help = "controller saturation in N*m (e.g. 17.85, the hardware's current limit)"
-    p.add_argument("--torque-limit", type=cli.finite_float, default=None, metavar="NM", help=help)
+    p.add_argument(
+        "--torque-limit",
+        type=cli.float_argument(positive=True),
+        default=None,
+        metavar="NM",
+        help=help,
+    )
     p.add_argument("--delay", action="store_true", help="one-sample computation delay")
     help = "also N random initial states in the controller's default box (nominal profile)"
-    p.add_argument("--samples", type=int, default=0, metavar="N", help=help)
+    p.add_argument(
+        "--samples",
+        type=cli.int_argument(minimum=0, maximum=cli.MAX_MAP_SAMPLES),
+        default=0,
+        metavar="N",
+        help=help,
+    )
     help = "seed of the random samples (default 0)"
-    p.add_argument("--seed", type=int, default=0, metavar="S", help=help)
+    p.add_argument("--seed", type=cli.seed_argument, default=0, metavar="S", help=help)
     p.add_argument(
         "--certificate",
         action="append",
@@ -62,8 +80,21 @@ def run(args) -> int:
         else cli.comma_list(args.controller)
     )
     cli.check_names(names, CONTROLLER_NAMES, "unknown controller")
-    if args.grid is not None and not 2 <= args.grid <= 1001:
-        raise cli.CliError(f"--grid must be between 2 and 1001, got {args.grid}")
+    if args.grid is not None and not 2 <= args.grid <= cli.MAX_GRID:
+        raise cli.CliError(f"--grid must be between 2 and {cli.MAX_GRID}, got {args.grid}")
+    if (
+        args.grid is not None
+        and args.grid > cli.MAX_HARDWARE_GRID
+        and args.profile
+        not in (
+            None,
+            ["nominal"],
+        )
+    ):
+        raise cli.CliError(
+            f"--grid must be at most {cli.MAX_HARDWARE_GRID} under a hardware profile (one Drake "
+            f"run per point), got {args.grid}"
+        )
     cli.check_options(args, "duration", "torque_limit")
     if args.samples < 0:
         raise cli.CliError(f"--samples must be >= 0, got {args.samples}")

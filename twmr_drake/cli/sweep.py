@@ -23,8 +23,13 @@ def register(subparsers) -> None:
     help = f"sweep config (default {sweeps.DEFAULT_CONFIG_PATH.name})"
     p.add_argument("--config", default=None, metavar="YAML", help=help)
     for flag, type, metavar, what in (
-        ("--samples", int, "N", "samples per controller"),
-        ("--seed", int, "S", "seed"),
+        (
+            "--samples",
+            cli.int_argument(minimum=1, maximum=sweeps.MAX_SAMPLES),
+            "N",
+            "samples per controller",
+        ),
+        ("--seed", cli.seed_argument, "S", "seed"),
         ("--controllers", None, "NAME,...", "subset of controllers"),
     ):
         help = f"{what} (overrides the config)"
