@@ -88,6 +88,7 @@ from pydrake.systems.analysis import MonteCarloSimulation
 
 from twmr_drake.analysis.pool import spawn_pool
 from twmr_drake.control.registry import CONTROLLER_NAMES, controller_config
+from twmr_drake.errors import ScenarioError
 from twmr_drake.model import dynamics
 from twmr_drake.model.params import ResistanceModel, TwmrParams
 from twmr_drake.scenarios import (
@@ -104,6 +105,8 @@ from twmr_drake.sim.metrics import SETTLE_BAND_THETA, SETTLE_BAND_X, SETTLE_HOLD
 from twmr_drake.sim.runner import make_simulator, simulate
 
 __all__ = [
+    "MAX_BATCH_SAMPLES",
+    "MAX_SUBSTEPS",
     "OUTCOMES",
     "SETTLED",
     "NOT_SETTLED",
@@ -130,6 +133,12 @@ SETTLED, NOT_SETTLED, FELL = 0, 1, 2
 
 #: RK4 steps per controller period (h = T/2 = 5 ms at 100 Hz): see the module docstring.
 DEFAULT_SUBSTEPS = 2
+
+#: Bounds of a batch: at most MAX_BATCH_SAMPLES initial states per call (each carries ~20 floats of
+#: state and outcome: 2·10⁶ samples are ~0.3 GB; roa-map's largest grid is 1001² per slice) and
+#: at most MAX_SUBSTEPS integration substeps per controller period.
+MAX_BATCH_SAMPLES = 2_000_000
+MAX_SUBSTEPS = 1000
 
 #: Stated agreement with the Drake diagram (RK3, accuracy 1e-6): max |Δ| of any state component
 #: [m, m/s, rad, rad/s] at the sample instants over a 10 s trajectory that does not fall.
@@ -493,7 +502,7 @@ class BatchLoop:
 
         scenario = validate_scenario(scenario)
         if not isinstance(scenario.reference, Regulation):
-            raise ValueError(
+            raise ScenarioError(
                 f"BatchLoop: scenario '{scenario.name}' has a {type(scenario.reference).__name__} "
                 "reference; the batch evaluator supports only a constant !Regulation reference "
                 "(use simulate() for the trajectories (3)-(4) and (15))"
@@ -501,9 +510,11 @@ class BatchLoop:
         if (
             not isinstance(substeps, (int, np.integer))
             or isinstance(substeps, bool)
-            or substeps < 1
+            or not 1 <= substeps <= MAX_SUBSTEPS
         ):
-            raise ValueError(f"BatchLoop: substeps must be a positive integer, got {substeps!r}")
+            raise ScenarioError(
+                f"BatchLoop: substeps must be an integer in [1, {MAX_SUBSTEPS}], got {substeps!r}"
+            )
         self.scenario = scenario
         self.substeps = int(substeps)
         self.criteria = criteria
@@ -514,7 +525,7 @@ class BatchLoop:
         k = scenario.duration / self.period
         self.n_periods = int(round(k))
         if abs(k - self.n_periods) > 1e-9 * max(1.0, k):
-            raise ValueError(
+            raise ScenarioError(
                 f"BatchLoop: duration {scenario.duration} s is not a whole number of controller "
                 f"periods ({self.period} s)"
             )
@@ -565,17 +576,24 @@ class BatchLoop:
         """
         start_wall = time.perf_counter()
         start_cpu = time.process_time()
-        X0 = np.array(initial_states, dtype=float)
+        try:
+            X0 = np.array(initial_states, dtype=float)
+        except (TypeError, ValueError):
+            raise ScenarioError(
+                "initial_states must be numbers of shape (N, 4) [x, xdot, theta, thetadot]"
+            ) from None
         if X0.ndim == 1:
             X0 = X0.reshape(1, -1)
         if X0.ndim != 2 or X0.shape[1] != 4 or not np.all(np.isfinite(X0)):
-            raise ValueError(
+            raise ScenarioError(
                 "initial_states must be finite, of shape (N, 4) [x, xdot, theta, thetadot]; got "
                 f"shape {X0.shape}"
             )
         n = len(X0)
-        if n == 0:
-            raise ValueError("initial_states: no samples given")
+        if not 1 <= n <= MAX_BATCH_SAMPLES:
+            raise ScenarioError(
+                f"initial_states: {n} samples; give between 1 and {MAX_BATCH_SAMPLES} per call"
+            )
         P = _array_params(self.params, params, n) if params else self.params
         D = (
             _array_resistance(self.drive_resistance, drive_resistance, n)

@@ -133,29 +133,40 @@ MAX_CERTIFICATE_BYTES = 1024 * 1024
 
 
 def check_certificate_data(
-    data, *, source: str = "certificate JSON", require_positive: bool = True
+    data,
+    *,
+    source: str = "certificate JSON",
+    require_positive: bool = True,
+    required: tuple = REQUIRED_KEYS,
 ) -> dict:
     """``data`` if it is a certificate's JSON dict that can be drawn and used, else a
-    CertificateError naming ``source`` and the field: the :data:`REQUIRED_KEYS`; ``controller`` a
-    known name (:data:`CONTROLLERS`); ``state_order`` 2 or 4 names; ``equilibrium`` that many
-    finite numbers; ``S`` a finite, symmetric, positive-definite n×n matrix; ``rho`` finite and > 0
-    (>= 0 with ``require_positive=False``: a certificate that certified nothing has rho = 0, and is
-    never drawn as certified)."""
+    CertificateError naming ``source`` and the field: the ``required`` keys (default
+    :data:`REQUIRED_KEYS`; a map overlay needs only ``controller``, ``S`` and ``rho``);
+    ``controller`` a known name (:data:`CONTROLLERS`); ``state_order`` (if given) 2 or 4 names;
+    ``equilibrium`` (if given) that many finite numbers; ``S`` a finite, symmetric,
+    positive-definite n×n matrix, n = 2 or 4; ``rho`` finite and > 0 (>= 0 with
+    ``require_positive=False``: a certificate that certified nothing has rho = 0, and is never
+    drawn as certified)."""
 
     def fail(message: str):
         raise CertificateError(f"{source}: {message}")
 
     if not isinstance(data, dict):
         fail(f"must be a JSON object, got {type(data).__name__}")
-    missing = [k for k in REQUIRED_KEYS if k not in data]
+    missing = [k for k in required if k not in data]
     if missing:
         fail(f"lacks keys {missing}")
     if data["controller"] not in CONTROLLERS:
         fail(f"controller must be one of {', '.join(CONTROLLERS)}, got {data['controller']!r}")
-    order = data["state_order"]
-    if not (isinstance(order, list) and len(order) in (2, 4)):
+    order = data.get("state_order")
+    if order is not None and not (isinstance(order, list) and len(order) in (2, 4)):
         fail(f"state_order must be a list of 2 or 4 state names, got {order!r}"[:200])
-    n = len(order)
+    try:
+        n = len(order) if order is not None else len(data["S"])
+    except TypeError:  # S is a number, or null
+        n = 0
+    if n not in (2, 4):
+        fail(f"S must be a 2x2 or 4x4 matrix, got {str(data['S'])[:80]}")
 
     def array(key, shape):
         try:
@@ -168,7 +179,8 @@ def check_certificate_data(
             fail(f"{key} must be finite, got {value.tolist()}")
         return value
 
-    array("equilibrium", (n,))
+    if data.get("equilibrium") is not None:
+        array("equilibrium", (n,))
     S = array("S", (n, n))
     if not np.allclose(S, S.T, rtol=1e-9, atol=1e-12 * max(1.0, float(np.abs(S).max()))):
         fail("S must be symmetric")
@@ -202,7 +214,9 @@ def load_certificate_data(path) -> dict:
         raise CertificateError(
             f"cannot read certificate {path}: not JSON (line {err.lineno}: {err.msg}): truncated?"
         ) from None
-    return check_certificate_data(data, source=f"certificate {path}")
+    return check_certificate_data(
+        data, source=f"certificate {path}", required=("controller", "S", "rho")
+    )
 
 
 # ---------------------------------------------------------------------------------------------
