@@ -484,8 +484,8 @@ def _check_tags(text: str, child_name: str | None, src: str) -> None:
 
     try:
         node = yaml.compose(text)
-    except yaml.YAMLError as err:
-        raise ScenarioError(f"cannot load scenario {src}: {err}") from None
+    except yaml.YAMLError:
+        return  # load_typed reports it, in one line with its place
     if child_name is not None and isinstance(node, yaml.MappingNode):
         node = next((v for k, v in node.value if k.value == child_name), node)
     if not isinstance(node, yaml.MappingNode):

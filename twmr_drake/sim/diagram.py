@@ -32,6 +32,7 @@ from twmr_drake.control.references import (
     TrajectoryParams,
 )
 from twmr_drake.control.registry import build_controller
+from twmr_drake.errors import HardwareConfigError
 from twmr_drake.hardware.system import (
     HardwareConfig,
     add_hardware,
@@ -184,7 +185,7 @@ def make_closed_loop(
     elif isinstance(hardware, str):
         hardware = load_profile(hardware)
     elif not isinstance(hardware, HardwareConfig):
-        raise TypeError(
+        raise HardwareConfigError(
             "hardware must be a HardwareConfig, a profile name or None, got "
             f"{type(hardware).__name__}"
         )
