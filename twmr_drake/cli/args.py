@@ -75,6 +75,16 @@ class Parser(argparse.ArgumentParser):
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
+    def parse_known_args(self, args=None, namespace=None):
+        namespace, extras = super().parse_known_args(args, namespace)
+        # argparse gives "--opt=--" as [] without calling the option's type: refuse it.
+        for action in self._actions:
+            value = getattr(namespace, action.dest, None)
+            if action.option_strings and action.nargs is None and action.type is not None:
+                if isinstance(value, list):
+                    self.error(f"argument {action.option_strings[0]}: expected one value")
+        return namespace, extras
+
 
 def add_command(subparsers, name: str, run, doc: str, description: str | None = None) -> Parser:
     """Add the command ``name``, run by ``run(args) -> int``, to the ``twmr-drake`` sub-parsers.

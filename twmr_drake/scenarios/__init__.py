@@ -37,6 +37,9 @@ __all__ = [
     "MAX_SEED",
     "MAX_INITIAL_STATE",
     "MAX_PUSH_FORCE",
+    "MIN_PUSH_TIME",
+    "MAX_PLANT_VALUE",
+    "MIN_PLANT_VALUE",
     "MAX_PUSH_DISPLACEMENT",
     "check_seed",
     "Linear",
@@ -170,8 +173,18 @@ MAX_SEED = 2**32 - 1
 #: beyond them is not a balancing experiment: a rate of 10¹² rad/s only makes the integrator grind.
 MAX_INITIAL_STATE = (100.0, 10.0, math.pi, 50.0)
 
+#: Each plant parameter (TwmrParams, SI) and resistance coefficient of a scenario is at most this
+#: (and each nonzero parameter at least MIN_PLANT_VALUE): outside, the model's constants overflow
+#: or its mass matrix is singular to round-off.
+MAX_PLANT_VALUE = 1.0e6
+MIN_PLANT_VALUE = 1.0e-6
+
 #: |push.force| [N] (the paper's pushes are 10 N) and push.displacement [m] bounds.
 MAX_PUSH_FORCE = 1.0e4
+
+#: The finest push timing [s]: push.start is 0 or at least this, push.duration at least this (the
+#: push is a zero-order-hold trajectory whose breaks must be distinct in floating point).
+MIN_PUSH_TIME = 1.0e-6
 MAX_PUSH_DISPLACEMENT = 10.0
 
 
@@ -357,6 +370,18 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> Scenario:
         s.plant.params.validate()
         s.plant.drive_resistance.validate()
         s.plant.rolling_resistance.validate()
+    except ValueError as err:
+        raise ScenarioError(f"{w}: {err}") from None
+    for part in ("params", "drive_resistance", "rolling_resistance"):
+        for f in dataclasses.fields(getattr(s.plant, part)):
+            v = getattr(getattr(s.plant, part), f.name)
+            low = MIN_PLANT_VALUE if part == "params" and v != 0 else 0.0
+            _require(
+                low <= abs(v) <= MAX_PLANT_VALUE,
+                w,
+                f"plant.{part}.{f.name} must be in [{low:g}, {MAX_PLANT_VALUE:g}] (SI), got {v!r}",
+            )
+    try:
         check_slope(s.plant.params, s.slope)
     except ValueError as err:
         raise ScenarioError(f"{w}: {err}") from None
@@ -416,11 +441,15 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> Scenario:
         _require(_finite(r.position), w, f"reference.position must be finite, got {r.position!r}")
     if s.push is not None:
         p = s.push
-        _require(_finite(p.start) and p.start >= 0, w, f"push.start must be >= 0, got {p.start!r}")
         _require(
-            _finite(p.duration) and p.duration > 0,
+            _finite(p.start) and (p.start == 0 or p.start >= MIN_PUSH_TIME),
             w,
-            f"push.duration must be positive, got {p.duration!r}",
+            f"push.start must be >= 0 (0 or at least {MIN_PUSH_TIME:g} s), got {p.start!r}",
+        )
+        _require(
+            _finite(p.duration) and p.duration >= MIN_PUSH_TIME,
+            w,
+            f"push.duration must be positive (at least {MIN_PUSH_TIME:g} s), got {p.duration!r}",
         )
         _require(
             p.start + p.duration <= s.duration,
