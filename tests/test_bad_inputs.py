@@ -470,6 +470,14 @@ API_CASES = [
         ScenarioError,
         "plant must be PlantConfig",
     ),
+    ("simulate accuracy nan", lambda t: simulate(_fig18(), accuracy=np.nan), ScenarioError, "accu"),
+    ("simulate accuracy 0", lambda t: simulate(_fig18(), accuracy=0.0), ScenarioError, "accuracy"),
+    (
+        "simulate accuracy str",
+        lambda t: simulate(_fig18(), accuracy="x"),
+        ScenarioError,
+        "accuracy",
+    ),
     ("loop not a scenario", lambda t: make_closed_loop("fig7"), ScenarioError, "must be a Scen"),
     (
         "loop hardware int",

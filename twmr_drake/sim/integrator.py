@@ -5,13 +5,18 @@ the loop's fall rule, or with an error when the run exceeds its budget of integr
 wall-clock time (so that no run hangs: a loop that makes the error control grind to tiny steps ends
 with :class:`~twmr_drake.errors.SimulationError` naming the budget)."""
 
+import math
 import time
 
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
+from twmr_drake.errors import ScenarioError
+
 __all__ = [
     "DEFAULT_ACCURACY",
+    "MIN_ACCURACY",
+    "MAX_ACCURACY",
     "MAX_STEPS_BASE",
     "MAX_STEPS_PER_SECOND",
     "MAX_WALL_TIME",
@@ -22,6 +27,12 @@ __all__ = [
 
 #: Integrator target accuracy (RK3, error-controlled, steps never longer than a controller period).
 DEFAULT_ACCURACY = 1e-6
+
+#: The target accuracies a run accepts (``simulate(accuracy=)`` or a profile's
+#: ``integrator_accuracy``): tighter than 1e-12 is below round-off of the states, looser than 0.1
+#: is no error control.
+MIN_ACCURACY = 1e-12
+MAX_ACCURACY = 0.1
 
 #: The step budget of one simulator: at simulated time t it may have taken at most
 #: ``MAX_STEPS_BASE + MAX_STEPS_PER_SECOND * t`` integrator steps.  The experiments take about 140
@@ -37,10 +48,18 @@ MAX_WALL_TIME = 600.0
 
 def integrator_accuracy(hardware, accuracy: float | None = None) -> float:
     """``accuracy`` if given, else the hardware profile's ``integrator_accuracy`` if it sets one,
-    else :data:`DEFAULT_ACCURACY`."""
-    if accuracy is not None:
-        return float(accuracy)
-    return float(getattr(hardware, "integrator_accuracy", None) or DEFAULT_ACCURACY)
+    else :data:`DEFAULT_ACCURACY`; a ScenarioError unless it lies in [MIN_ACCURACY,
+    MAX_ACCURACY]."""
+    name = "accuracy"
+    if accuracy is None:
+        name = "the profile's integrator_accuracy"
+        accuracy = getattr(hardware, "integrator_accuracy", None) or DEFAULT_ACCURACY
+    ok = isinstance(accuracy, (int, float)) and not isinstance(accuracy, bool)
+    if not (ok and math.isfinite(accuracy) and MIN_ACCURACY <= accuracy <= MAX_ACCURACY):
+        raise ScenarioError(
+            f"{name} must be a number in [{MIN_ACCURACY:g}, {MAX_ACCURACY:g}], got {accuracy!r}"
+        )
+    return float(accuracy)
 
 
 def configure_integrator(simulator, accuracy: float, period: float) -> None:
