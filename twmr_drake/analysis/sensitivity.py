@@ -64,6 +64,7 @@ from twmr_drake.analysis.calibration import (
 from twmr_drake.analysis.pool import MAX_WORKERS, process_map
 from twmr_drake.errors import CalibrationError
 from twmr_drake.hardware.system import HardwareConfig, dump_profile, load_profile
+from twmr_drake.scenarios import MAX_SEED
 
 __all__ = [
     "DEFAULT_BOX",
@@ -342,8 +343,8 @@ def study(
     points = _check_int("points", points, 2, MAX_POINTS)
     trajectories = _check_int("trajectories", trajectories, 0, MAX_TRAJECTORIES)
     workers = _check_int("workers", workers, 1, MAX_WORKERS)
-    seed = _check_int("seed", seed, 0, 2**32 - 1)
-    noise_seed = _check_int("noise_seed", noise_seed, 0, 2**32 - 1)
+    seed = _check_int("seed", seed, 0, MAX_SEED)
+    noise_seed = _check_int("noise_seed", noise_seed, 0, MAX_SEED)
     base_config = profile if isinstance(profile, HardwareConfig) else load_profile(profile)
     box = validate_box(box, base_config)
     spec = _experiment_spec(experiments, durations)

@@ -41,6 +41,7 @@ from twmr_drake.cli.args import (
 from twmr_drake.hardware.system import load_profile
 from twmr_drake.io.sensitivity_plots import write_sensitivity
 from twmr_drake.model.serialize import json_text
+from twmr_drake.scenarios import MAX_SEED
 
 __all__ = ["register", "run"]
 
@@ -116,8 +117,8 @@ def run(args) -> int:
     _bounded("--points", args.points, 2, MAX_POINTS)
     _bounded("--trajectories", args.trajectories, 0, MAX_TRAJECTORIES)
     _bounded("--workers", args.workers, 1, MAX_WORKERS)
-    _bounded("--seed", args.seed, 0, 2**32 - 1)
-    _bounded("--noise-seed", args.noise_seed, 0, 2**32 - 1)
+    _bounded("--seed", args.seed, 0, MAX_SEED)
+    _bounded("--noise-seed", args.noise_seed, 0, MAX_SEED)
     box = DEFAULT_BOX
     if args.params is not None:
         names = comma_list(args.params)
