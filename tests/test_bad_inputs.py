@@ -565,6 +565,14 @@ PROFILE_CASES = {
         lambda: _profile_text().replace("sensing: true", "sensing: maybe"),
         "sensing: must be true or false",
     ),
+    "nan voltage": (
+        lambda: _profile_text().replace("zero_g_voltage: ", "zero_g_voltage: .nan #", 1),
+        r"zero_g_voltage must be finite",
+    ),
+    "huge gear ratio": (
+        lambda: _profile_text().replace("gear_ratio: 132.0", "gear_ratio: 1.0e+300", 1),
+        r"gear_ratio must be finite, 0 or of magnitude in \[1e-12, 1e\+06\]",
+    ),
     "number as string": (
         lambda: _profile_text().replace("integrator_accuracy: 1.0e-5", "integrator_accuracy: x"),
         "integrator_accuracy: must be a number",
@@ -579,6 +587,14 @@ def test_bad_profile_file_is_refused(case, tmp_path):
     path.write_text(text())
     with pytest.raises(HardwareConfigError, match=match):
         load_profile(path)
+
+
+def test_stiff_drive_train_is_refused_not_run_for_hours():
+    from twmr_drake.hardware.overlay import apply_overlay
+
+    profile = apply_overlay(load_profile("hardware"), {"drive_resistance.regularization": 1e-12})
+    with pytest.raises(HardwareConfigError, match="RK4 substeps per sample, more than 10000"):
+        make_closed_loop(_fig18(), hardware=profile)
 
 
 def test_binary_profile_is_refused(tmp_path):

@@ -158,11 +158,13 @@ import pydrake.math as pm
 from pydrake.symbolic import Expression, MakeVectorVariable
 from pydrake.systems.primitives import SymbolicVectorSystem
 
+from twmr_drake.errors import HardwareConfigError
 from twmr_drake.model import dynamics, scalar
 from twmr_drake.model.params import ResistanceModel, TwmrParams, validate_positive
 
 __all__ = [
     "DRIVE_MEMORY_FIELDS",
+    "MAX_ROTOR_SUBSTEPS",
     "MotorConfig",
     "GearboxConfig",
     "drive_friction",
@@ -387,6 +389,10 @@ def rigid_coupling_torque(
 
 
 # ----------------------------------------------------------------------------- the sampled logic
+#: The most RK4 substeps per sample of the rotor's free flight (the shipped profile needs 2-11).
+MAX_ROTOR_SUBSTEPS = 10_000
+
+
 class DrivetrainLogic:
     """The per-sample part of the drive train (current loop, backlash modes, rotor free flight).
 
@@ -528,6 +534,14 @@ class DrivetrainLogic:
                 self.corner_rate = max(
                     0.0, (motor.stall_torque - self.torque_limit) / motor.back_emf_damping
                 )
+        worst = max(self.substeps, self.voltage_substeps)
+        if worst > MAX_ROTOR_SUBSTEPS:  # the per-sample Python loop would take hours
+            raise HardwareConfigError(
+                f"drive train: the rotor's free flight needs {worst} RK4 substeps per sample, "
+                f"more than {MAX_ROTOR_SUBSTEPS} (friction slope over rotor inertia "
+                f"{self.inertia:g} kg*m^2 too steep): raise motor.rotor_inertia or "
+                "drive_resistance.regularization"
+            )
 
     def _make_float_friction(self, viscous: float):
         """A float-only closure equal to :func:`drive_friction` (``math``, no scalar dispatch)."""

@@ -77,6 +77,8 @@ __all__ = [
     "make_drivetrain_logic",
     "resolve_plant_config",
     "PROFILE_SECTIONS",
+    "MIN_PROFILE_VALUE",
+    "MAX_PROFILE_VALUE",
     "load_profile",
     "load_profile_text",
     "dump_profile",
@@ -91,6 +93,36 @@ __all__ = [
 
 
 _RESISTANCES = ("drive_resistance", "rolling_resistance")
+
+#: Every number of a profile is 0 or has a magnitude in [MIN_PROFILE_VALUE, MAX_PROFILE_VALUE]
+#: (SI and the profile's own units: counts, volts, ...): beyond, the sensors' integer conversions
+#: overflow and the drive train's law divides by round-off.  The figures of the shipped profiles
+#: lie between 1e-6 and 1e5.
+MIN_PROFILE_VALUE = 1e-12
+MAX_PROFILE_VALUE = 1e6
+
+
+def _check_numbers(obj, where: str) -> None:
+    """A ValueError naming the first number of the dataclass ``obj`` (recursively, and in lists)
+    that is not finite or whose magnitude is outside [MIN_PROFILE_VALUE, MAX_PROFILE_VALUE]."""
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        path = f"{where}.{f.name}"
+        if dataclasses.is_dataclass(value):
+            _check_numbers(value, path)
+            continue
+        items = list(enumerate(value)) if isinstance(value, (list, tuple)) else [(None, value)]
+        for i, v in items:
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                continue
+            name = path if i is None else f"{path}[{i}]"
+            if not (
+                math.isfinite(v) and (v == 0 or MIN_PROFILE_VALUE <= abs(v) <= MAX_PROFILE_VALUE)
+            ):
+                raise ValueError(
+                    f"{name} must be finite, 0 or of magnitude in [{MIN_PROFILE_VALUE:g}, "
+                    f"{MAX_PROFILE_VALUE:g}], got {v!r}"
+                )
 
 
 @dataclass
@@ -121,7 +153,12 @@ class HardwareConfig:
     integrator_accuracy: float | None = None
 
     def validate(self) -> "HardwareConfig":
-        """Check every sub-configuration; returns self (raises ValueError naming the field)."""
+        """Check every sub-configuration; returns self (raises ValueError naming the field).
+
+        First every number of the profile (at any depth) must be finite, with magnitude 0 or in
+        [MIN_PROFILE_VALUE, MAX_PROFILE_VALUE]; then each sub-configuration checks its own ranges.
+        """
+        _check_numbers(self, "HardwareConfig")
         for name in ("encoder", "imu", "estimator", "motor", "gearbox", *_RESISTANCES):
             part = getattr(self, name)
             if part is not None:
