@@ -76,6 +76,7 @@ CLI_CASES = [
     (["bench", "--repeats", "0"], "--repeats: must be in [1, 20]"),
     (["bench", "--repeats", "1e12"], "--repeats: not an integer"),
     (["bench", "--repeats", "1000"], "--repeats: must be in [1, 20]"),
+    (["bench", "--only=--"], "--only: expected one value"),
     (["bench", "--roa", "--samples", "1000000000000"], "--samples: must be in [1, 1000000]"),
     (["bench", "--roa", "--montecarlo-samples", "-1"], "--montecarlo-samples: must be in"),
     (["bench", "--roa", "--workers", "0"], "--workers: must be in [1, 32]"),
@@ -89,6 +90,7 @@ CLI_CASES = [
     (["roa-map", "--controller", "lqr", "--grid", "0"], "--grid: must be in [2, 1001]"),
     (["roa-map", "--controller", "lqr", "--grid", "100000"], "--grid: must be in [2, 1001]"),
     (["roa-map", "--controller", "lqr", "--grid", "1e12"], "--grid: not an integer"),
+    (["roa-map", "--controller", "lqr", "--grid=--"], "--grid: expected one value"),
     (
         ["roa-map", "--controller", "lqr", "--grid", "100", "--profile", "hardware"],
         "--grid must be at most 41 under a hardware profile",

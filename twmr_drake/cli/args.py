@@ -81,7 +81,7 @@ class Parser(argparse.ArgumentParser):
         for action in self._actions:
             value = getattr(namespace, action.dest, None)
             if action.option_strings and action.nargs is None and action.type is not None:
-                if isinstance(value, list):
+                if isinstance(value, list) and not value:  # a type's own list is never empty
                     self.error(f"argument {action.option_strings[0]}: expected one value")
         return namespace, extras
 
