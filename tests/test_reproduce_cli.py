@@ -149,8 +149,8 @@ def test_report_has_a_row_per_experiment(reproduced):
         (["reproduce", "--seed", "-1"], "argument --seed: must be >= 0: '-1'"),
         (["reproduce", "--seed", "1.5"], "argument --seed: not an integer: '1.5'"),
         (["bench", "--only", "fig1"], "unknown experiment(s) fig1"),
-        (["bench", "--only", "fig7", "--repeats", "0"], "--repeats must be at least 1"),
-        (["bench", "--repeats", "two"], "invalid int value"),
+        (["bench", "--only", "fig7", "--repeats", "0"], "--repeats: must be in [1, 20]"),
+        (["bench", "--repeats", "two"], "--repeats: not an integer"),
         (["bench", "--profile", "hardwarez", "--only", "fig7"], "unknown profile hardwarez"),
     ],
 )

@@ -90,6 +90,7 @@ from pydrake.systems.analysis import MonteCarloSimulation
 
 from twmr_drake.analysis.pool import spawn_pool
 from twmr_drake.control.registry import CONTROLLER_NAMES, controller_config
+from twmr_drake.errors import ScenarioError
 from twmr_drake.hardware.drivetrain import MotorConfig, motor_torque
 from twmr_drake.model import dynamics
 from twmr_drake.model.params import ResistanceModel, TwmrParams
@@ -107,6 +108,8 @@ from twmr_drake.sim.metrics import SETTLE_BAND_THETA, SETTLE_BAND_X, SETTLE_HOLD
 from twmr_drake.sim.runner import make_simulator, simulate
 
 __all__ = [
+    "MAX_BATCH_SAMPLES",
+    "MAX_SUBSTEPS",
     "OUTCOMES",
     "SETTLED",
     "NOT_SETTLED",
@@ -134,6 +137,12 @@ SETTLED, NOT_SETTLED, FELL = 0, 1, 2
 
 #: RK4 steps per controller period (h = T/2 = 5 ms at 100 Hz): see the module docstring.
 DEFAULT_SUBSTEPS = 2
+
+#: Bounds of a batch: at most MAX_BATCH_SAMPLES initial states per call (each carries ~20 floats of
+#: state and outcome: 2·10⁶ samples are ~0.3 GB; roa-map's largest grid is 1001² per slice) and
+#: at most MAX_SUBSTEPS integration substeps per controller period.
+MAX_BATCH_SAMPLES = 2_000_000
+MAX_SUBSTEPS = 1000
 
 #: Stated agreement with the Drake diagram (RK3, accuracy 1e-6): max |Δ| of any state component
 #: [m, m/s, rad, rad/s] at the sample instants over a 10 s trajectory that does not fall.
@@ -531,7 +540,7 @@ class BatchLoop:
 
         scenario = validate_scenario(scenario)
         if not isinstance(scenario.reference, Regulation):
-            raise ValueError(
+            raise ScenarioError(
                 f"BatchLoop: scenario '{scenario.name}' has a {type(scenario.reference).__name__} "
                 "reference; the batch evaluator supports only a constant !Regulation reference "
                 "(use simulate() for the trajectories (3)-(4) and (15))"
@@ -539,9 +548,11 @@ class BatchLoop:
         if (
             not isinstance(substeps, (int, np.integer))
             or isinstance(substeps, bool)
-            or substeps < 1
+            or not 1 <= substeps <= MAX_SUBSTEPS
         ):
-            raise ValueError(f"BatchLoop: substeps must be a positive integer, got {substeps!r}")
+            raise ScenarioError(
+                f"BatchLoop: substeps must be an integer in [1, {MAX_SUBSTEPS}], got {substeps!r}"
+            )
         self.scenario = scenario
         self.substeps = int(substeps)
         self.criteria = criteria
@@ -552,7 +563,7 @@ class BatchLoop:
         k = scenario.duration / self.period
         self.n_periods = int(round(k))
         if abs(k - self.n_periods) > 1e-9 * max(1.0, k):
-            raise ValueError(
+            raise ScenarioError(
                 f"BatchLoop: duration {scenario.duration} s is not a whole number of controller "
                 f"periods ({self.period} s)"
             )
@@ -572,10 +583,10 @@ class BatchLoop:
 
     def _set_motor(self, motor: MotorConfig) -> None:
         if not isinstance(motor, MotorConfig):
-            raise ValueError(f"BatchLoop: motor must be a MotorConfig, got {motor!r}")
+            raise ScenarioError(f"BatchLoop: motor must be a MotorConfig, got {motor!r}")
         motor = motor.validate()
         if motor.current_time_constant > 0:
-            raise ValueError(
+            raise ScenarioError(
                 "BatchLoop: motor.current_time_constant must be 0 (the current loop is modelled "
                 f"in the Drake diagram only), got {motor.current_time_constant!r}"
             )
@@ -697,22 +708,29 @@ class BatchLoop:
         """
         start_wall = time.perf_counter()
         start_cpu = time.process_time()
-        X0 = np.array(initial_states, dtype=float)
+        try:
+            X0 = np.array(initial_states, dtype=float)
+        except (TypeError, ValueError):
+            raise ScenarioError(
+                "initial_states must be numbers of shape (N, 4) [x, xdot, theta, thetadot]"
+            ) from None
         if X0.ndim == 1:
             X0 = X0.reshape(1, -1)
         if X0.ndim != 2 or X0.shape[1] != 4 or not np.all(np.isfinite(X0)):
-            raise ValueError(
+            raise ScenarioError(
                 "initial_states must be finite, of shape (N, 4) [x, xdot, theta, thetadot]; got "
                 f"shape {X0.shape}"
             )
         n = len(X0)
-        if n == 0:
-            raise ValueError("initial_states: no samples given")
+        if not 1 <= n <= MAX_BATCH_SAMPLES:
+            raise ScenarioError(
+                f"initial_states: {n} samples; give between 1 and {MAX_BATCH_SAMPLES} per call"
+            )
         scale = None
         if push_scale is not None:
             scale = np.asarray(push_scale, dtype=float).reshape(-1)
             if scale.shape != (n,) or not np.all(np.isfinite(scale)):
-                raise ValueError(
+                raise ScenarioError(
                     f"push_scale must be {n} finite numbers (one per sample), got shape "
                     f"{scale.shape}"
                 )

@@ -32,6 +32,7 @@ from twmr_drake.control.references import (
     TrajectoryParams,
 )
 from twmr_drake.control.registry import build_controller
+from twmr_drake.errors import HardwareConfigError
 from twmr_drake.hardware.system import (
     HardwareConfig,
     add_hardware,
@@ -47,6 +48,7 @@ from twmr_drake.scenarios import (
     Scenario,
     ScenarioError,
     Trajectory,
+    check_seed,
     validate_scenario,
 )
 from twmr_drake.sim.push import resolve_push
@@ -176,18 +178,18 @@ def make_closed_loop(
             ),
             push_trajectory,
             profile=hardware,
-            seed=scenario.seed if seed is None else int(seed),
+            seed=scenario.seed if seed is None else check_seed(seed),
         )
     if hardware is None:
         hardware = load_profile("nominal")
     elif isinstance(hardware, str):
         hardware = load_profile(hardware)
     elif not isinstance(hardware, HardwareConfig):
-        raise TypeError(
+        raise HardwareConfigError(
             "hardware must be a HardwareConfig, a profile name or None, got "
             f"{type(hardware).__name__}"
         )
-    seed = scenario.seed if seed is None else int(seed)
+    seed = scenario.seed if seed is None else check_seed(seed)
     theta_r, tau_s = operating_point(scenario)
     builder = DiagramBuilder()
     # The profile may move drive friction into the drive train and add the reflected rotor inertia.
