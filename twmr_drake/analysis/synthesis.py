@@ -560,7 +560,10 @@ def synthesize(
     done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
     remaining = new_trials = max(0, budget - len(done))
     bar = tqdm(
-        total=budget, initial=len(done), desc=f"synthesize {objective}", disable=not progress
+        total=budget,
+        initial=len(done),
+        desc=f"synthesize {objective}",
+        disable=None if progress else True,  # None: off when stderr is not a terminal
     )
     key = (objective, profile, int(n_states), int(states_seed))
     executor = spawn_pool(workers) if workers > 1 else None

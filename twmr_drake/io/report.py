@@ -827,9 +827,10 @@ def reproduce(
     head_tasks = [t for t in head_tasks if t not in {h for h, _ in head_shared}]
 
     first = full + extra + mode_tasks + head_tasks + head_modes
+    quiet = None if bar else True  # None: the bar is off when stderr is not a terminal
     with (
         process_pool(workers) as pool,
-        tqdm(total=0, desc="reproduce", unit="run", disable=not bar) as progress_bar,
+        tqdm(total=0, desc="reproduce", unit="run", disable=quiet) as progress_bar,
     ):
         cpu: dict = {}
         spent: dict = {}
