@@ -224,6 +224,7 @@ def _commands_with_out() -> list[str]:
 def test_these_commands_have_out():
     assert set(_commands_with_out()) == {
         "reproduce",
+        "synthesize",
         "run",
         "animate",
         "compare",

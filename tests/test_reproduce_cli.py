@@ -255,11 +255,11 @@ def test_reproduce_seed_checked_in_the_library():
 
 
 def test_bench_reproduce_times_serial_and_parallel_in_one_run(capsys):
-    argv = ["bench", "--reproduce", "--only", "fig18", "--profile", "nominal", "--json"]
+    argv = ["bench", "--reproduce", "--only", "fig13", "--profile", "nominal", "--json"]
     code, out, err = run_cli(argv + ["--workers", "2"], capsys)
     assert code == 0, err
     r = _strict_json(out)["reproduce"]
-    assert r["names"] == ["fig18"] and r["profiles"] == ["nominal"] and r["workers"] == 2
+    assert r["names"] == ["fig13"] and r["profiles"] == ["nominal"] and r["workers"] == 2
     assert r["serial_wall_s"] > 0 and r["parallel_wall_s"] > 0
     assert r["speedup"] == pytest.approx(r["serial_wall_s"] / r["parallel_wall_s"])
     assert r["same_results"] is True and r["tasks"] > 1

@@ -250,9 +250,9 @@ def test_file_stem(name, stem):
     "text, fragment",
     [
         (None, "scenario file not found: {path}"),
-        ("name: x\nbogus: 1\n", "cannot load scenario {path}: The fields ['bogus'] were unknown"),
+        ("name: x\nbogus: 1\n", "cannot load scenario {path}: bogus: unknown key"),
         ("controller: {gains: [1, 2, 3, 4]}\n", "cannot load scenario {path}: 'controller' needs"),
-        ("duration: -1.0\n", "{path} 'scenario': duration must be positive, got -1.0"),
+        ("duration: -1.0\n", "{path} 'scenario': duration must be in (0, 600] s, got -1.0"),
         ("push: {start: 1.0}\n", "push needs push.force [N] or push.displacement [m]"),
         ("duration: [1\n", "cannot load scenario {path}"),
     ],
@@ -277,7 +277,7 @@ def test_unreadable_file_is_one_line(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(Path, "read_text", denied)
     code, _, err = run_cli(["run", path], capsys)
     assert code == 2 and len(err.strip().splitlines()) == 1
-    assert f"cannot read scenario file {path}: Permission denied" in err
+    assert f"cannot read scenario {path}: Permission denied" in err
 
 
 @pytest.mark.parametrize(
