@@ -66,3 +66,27 @@ def test_readme_notebook_snippet_shows_its_plot_in_a_fresh_kernel():
     outputs = nb.cells[0].outputs
     assert not [o for o in outputs if o.output_type == "error"], outputs
     assert any("image/png" in o.get("data", {}) for o in outputs), [o.output_type for o in outputs]
+
+
+def _command_rows() -> list[str]:
+    return [line for line in README.read_text().splitlines() if line.startswith("| `twmr-drake ")]
+
+
+def test_readme_command_table_lists_every_command_with_an_example_that_parses():
+    """Every sub-command has a row, and each row's example ("e.g. `twmr-drake ...`") is accepted
+    by the command's own parser (parsed only, not run)."""
+    import argparse
+    import shlex
+
+    from twmr_drake.cli.app import build_parser
+
+    parser = build_parser()
+    (sub,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    rows = _command_rows()
+    named = {row.split("`")[1].split()[1] for row in rows}
+    assert named == set(sub.choices), named ^ set(sub.choices)
+    for row in rows:
+        examples = re.findall(r"e\.g\. `(twmr-drake [^`]+)`", row)
+        assert examples, row[:60]
+        for example in examples:
+            parser.parse_args(shlex.split(example)[1:])
