@@ -9,7 +9,7 @@ from importlib import resources
 import numpy as np
 import pytest
 
-from twmr_drake.analysis import synthesis
+from twmr_drake.analysis import synthesis, synthesis_eval
 from twmr_drake.analysis.batch import OUTCOMES, BatchLoop, classify_result, regulation_scenario
 from twmr_drake.cli.app import main
 from twmr_drake.control.configs import Fuzzy
@@ -27,7 +27,7 @@ from twmr_drake.control.rulebase import (
 )
 from twmr_drake.errors import ScenarioError
 from twmr_drake.model.paper import PAPER_RANGES
-from twmr_drake.scenarios import Push, load_scenario, validate_scenario
+from twmr_drake.scenarios import load_scenario, validate_scenario
 from twmr_drake.sim.runner import simulate
 
 
@@ -178,6 +178,10 @@ def test_resume_and_determinism(tmp_path, short):
         (["--budget", "0"], "--budget must be in 1..100000"),
         (["--states", "0"], "--states must be in 1..100000"),
         (["--budget", "200000"], "--budget must be in 1..100000"),
+        (["--push-trials", "1"], "--push-trials must be in 2..40"),
+        (["--noise-seeds", "0"], "--noise-seeds must be in 1..100"),
+        (["--baselines", "smc,lqr"], "--baselines: unknown controller smc; known: flc,"),
+        (["--controller", "flc_synth_roa"], "--controller validates a shipped controller"),
     ],
 )
 def test_bad_arguments(tmp_path, capsys, extra, message):
@@ -185,6 +189,74 @@ def test_bad_arguments(tmp_path, capsys, extra, message):
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()  # checked before the output directory is made
+
+
+def test_synthesize_validates_and_certifies_the_winner(tmp_path, short, monkeypatch, capsys):
+    """The command's default path: search, then the held-out validation beside a baseline in the
+    Drake diagram (nominal, hardware over 2 noise seeds, the search's loop) and the certificates;
+    summary.json's rows agree with a recount of its per-state outcomes and with Drake runs."""
+    monkeypatch.setattr(synthesis_eval, "REGULATION_DURATION", 3.0)  # [s] short held-out runs
+    monkeypatch.setattr(synthesis_eval, "PUSH_RUN", 3.0)
+    argv = ["synthesize", "--budget", "2", "--states", "4", "--profile", "torque_limit"]
+    argv += ["--validation-states", "3", "--noise-seeds", "2", "--push-trials", "2"]
+    argv += ["--baselines", "lqr", "--certificate-tol", "0.2", "--workers", "1", "--json"]
+    assert main(argv + ["--no-progress", "--out", str(tmp_path)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary == json.loads((tmp_path / "summary.json").read_text())
+    v = summary["validation"]
+    for name in v["files"] + ["validation.json", "validation.md", "push_recovery.png"]:
+        assert (tmp_path / name).is_file()
+    assert v["files"] == ["validation.json", "validation.md", "push_recovery.png", "tracking.png"]
+    assert v["controllers"] == ["flc_synth_roa", "lqr"] and v["synthesized"] == ["flc_synth_roa"]
+    assert v["profiles"] == ["nominal", "hardware", "torque_limit"]
+    assert v["seeds"] == {"nominal": [0], "hardware": [0, 1], "torque_limit": [0]}
+    # held-out states: in the search's box, not among the search's states
+    states = np.asarray(synthesis_eval.held_out_states(3, seed=0))
+    hw = np.asarray(synthesis.ROA_BOX_HALF_WIDTHS)
+    assert np.all(np.abs(states) <= hw) and v["box"]["high"] == pytest.approx(hw)
+    search = synthesis.roa_states(4, 0)
+    assert not np.any(np.all(np.isclose(states[:, None], search[None]), axis=-1))
+    # every row from a recount of the per-state outcomes
+    settled, fell = OUTCOMES.index("settled"), OUTCOMES.index("fell")
+    assert len(v["rows"]) == 6
+    for r in v["rows"]:
+        codes = np.array(v["outcomes"][r["controller"]][r["profile"]])  # (seeds, states)
+        assert codes.shape == (len(v["seeds"][r["profile"]]), 3) == (r["n_seeds"], r["n_states"])
+        assert r["settled_fraction"] == pytest.approx(np.mean(codes == settled))
+        assert r["fell_fraction"] == pytest.approx(np.mean(codes == fell))
+        assert r["seed_fractions"] == pytest.approx(np.mean(codes == settled, axis=1))
+        assert (
+            len(r["push_tolerance_seeds"]) == r["n_seeds"]
+            and len(r["tracking_times"]) == (r["n_seeds"])
+        )
+    # one outcome against an independent Drake run of the winner in the search's own loop
+    winner = load_scenario(tmp_path / "winner.yaml").controller
+    s = dataclasses.replace(
+        regulation_scenario("lqr", duration=3.0),
+        controller=winner,
+        initial_state=states[0].tolist(),
+    )
+    r = simulate(validate_scenario(s), hardware=synthesis.search_hardware("torque_limit"))
+    code = v["outcomes"]["flc_synth_roa"]["torque_limit"][0][0]
+    assert OUTCOMES.index(classify_result(r)[0]) == code
+    # certificates: the winner and the LQR, without and with the search profile's torque limit
+    rows = summary["certificate"]["rows"]
+    limit = synthesis.search_motor("torque_limit").torque_limit
+    assert [(c["controller"], c["torque_limit"]) for c in rows] == [
+        ("flc_synth_roa", None),
+        ("flc_synth_roa", limit),
+        ("lqr", None),
+        ("lqr", limit),
+    ]
+    full = json.loads((tmp_path / "validation.json").read_text())["certificates"]
+    for c, f in zip(rows, full, strict=True):
+        assert (c["rho"] is None) == (c["reason"] is not None)
+        if c["rho"] is not None:  # theta range from the level and S (V = x^T S x <= rho)
+            S_inv = np.linalg.inv(np.asarray(f["certificate"]["S"]))
+            assert c["theta_range"] == pytest.approx(np.sqrt(c["rho"] * S_inv[2, 2]))
+    assert rows[2]["rho"] > rows[3]["rho"] > 0  # the limit shrinks the LQR's region
+    md = (tmp_path / "validation.md").read_text()
+    assert md.count("| flc_synth_roa |") == 3 + 2 and "Certified regions" in md
 
 
 def test_unknown_objective_is_an_argument_error(tmp_path):
@@ -199,14 +271,12 @@ def test_push_objective_brackets_the_recovered_impulse(short):
     best = synthesis.evaluate(config, "push", profile="torque_limit")["score"]
     assert 0.0 < best < synthesis.PUSH_MAX_IMPULSE
     step = synthesis.PUSH_MAX_IMPULSE / synthesis.PUSH_POINTS**synthesis.PUSH_ROUNDS  # N·s
-    push = Push(
-        start=synthesis.PUSH_START, force=synthesis.PUSH_FORCE, duration=synthesis.PUSH_DURATION
-    )
+    push = synthesis.push_of(1.0)  # 1 N·s: push_scale is the impulse
     s = synthesis.search_scenario(
         config, profile="torque_limit", push=push, duration=synthesis.PUSH_RUN
     )
     impulses = np.array([best, -best, best + step, -(best + step)])  # N·s
-    scale = impulses / (synthesis.PUSH_FORCE * synthesis.PUSH_DURATION)
+    scale = impulses / (push.force * push.duration)  # = impulses
     r = BatchLoop(s, motor=synthesis.search_motor("torque_limit")).simulate(
         np.zeros((4, 4)), push_scale=scale
     )

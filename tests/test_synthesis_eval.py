@@ -10,8 +10,9 @@ import math
 import numpy as np
 import pytest
 
+from twmr_drake.analysis import synthesis
 from twmr_drake.analysis import synthesis_eval as se
-from twmr_drake.analysis.batch import OUTCOMES, SETTLED, classify_series
+from twmr_drake.analysis.batch import OUTCOMES, SETTLED, classify_result, classify_series
 from twmr_drake.analysis.bench import search_throughput
 from twmr_drake.analysis.roa.loop import FuzzyLaw, RuleBaseLaw
 from twmr_drake.cli.app import main
@@ -22,7 +23,6 @@ from twmr_drake.errors import SweepConfigError
 from twmr_drake.io.synthesis_plots import push_recovery_curve, write_validation
 from twmr_drake.model.paper import EXPERIMENTAL_GAINS, PAPER_RANGES
 from twmr_drake.scenarios import Push
-from twmr_drake.sim.metrics import SETTLE_BAND_THETA
 from twmr_drake.sim.runner import simulate
 
 WIDE = [1.0, 1.0, 0.6, 2.0]  # m_j [m, m/s, rad, rad/s] of the hand-made test FLC
@@ -117,19 +117,44 @@ def test_an_outcome_matches_an_independent_drake_run(tiny, hand_flc):
 def test_push_tolerance_brackets_recovery():
     res = se._run_push(
         dict(name="lqr", config=se.controller_set((), ("lqr",))["lqr"], profile="nominal", seed=0)
-        | dict(trials=10)
+        | dict(trials=6, run=synthesis.PUSH_RUN)
     )
     lo, hi = res["bracket"]
-    assert res["impulse"] == pytest.approx(lo * se.PUSH_DURATION)
-    assert 0 < lo < hi and len(res["trials"]) <= 10 and res["closed"]
-    forces = {f: ok for f, ok in res["trials"]}
-    assert forces[lo] is True and forces[hi] is False
-    # an independent run at the upper end: balanced by the rule of the module docstring?
-    push = Push(start=se.PUSH_START, force=hi, duration=se.PUSH_DURATION)
-    r = simulate(se._regulation("lqr", se.controller_set("lqr", ())["lqr"], push=push))
-    tail = r.t >= r.t[-1] - 1.0 - 1e-9
-    balanced = r.status != "fell" and np.all(np.abs(r.state[tail, 2]) <= SETTLE_BAND_THETA)
-    assert not balanced
+    assert res["impulse"] == lo and 0 < lo < hi and res["closed"]
+    assert len(res["trials"]) <= 6 and hi - lo == pytest.approx(synthesis.PUSH_MAX_IMPULSE / 2**5)
+    tried = dict(res["trials"])
+    assert tried[lo] is True and tried[hi] is False
+    # independent runs at both ends, classified here: the bracket's ends recover / do not
+    for impulse, expected in ((lo, True), (hi, False)):
+        ok = []
+        for sign in (1.0, -1.0):
+            push = Push(start=1.0, force=sign * impulse / 0.1, duration=0.1)  # the protocol's pulse
+            s = dataclasses.replace(
+                se._regulation("lqr", se.controller_set("lqr", ())["lqr"], push=push),
+                duration=synthesis.PUSH_RUN,
+            )
+            r = simulate(s, compute_metrics=False)
+            ok.append(classify_result(r)[0] == "settled")
+        assert all(ok) == expected
+
+
+@pytest.mark.parametrize("points, rounds", [(2, 8), (16, 3), (5, 2)])
+@pytest.mark.parametrize("threshold", [0.0123, 3.3, 9.99, 12.0])
+def test_push_protocol_brackets_a_known_threshold(points, rounds, threshold):
+    calls = []
+
+    def recovered_of(impulses):
+        calls.append(len(impulses))
+        return np.asarray(impulses) <= threshold
+
+    res = synthesis.push_tolerance(recovered_of, max_impulse=10.0, points=points, rounds=rounds)
+    lo, hi = res["bracket"]
+    if threshold >= 10.0:  # recovers at the top: a lower bound, found in one round
+        assert res == {**res, "impulse": 10.0, "closed": False} and calls == [points]
+        return
+    assert lo <= threshold < hi and res["closed"] and res["impulse"] == lo
+    assert hi - lo == pytest.approx(10.0 / points**rounds)
+    assert calls == [points] + [points - 1] * (rounds - 1)
 
 
 def test_sentences_say_who_wins_from_the_numbers():
@@ -233,21 +258,14 @@ def test_certify_says_why_there_is_no_certificate(config, status, reason):
     assert r["status"] == status and reason in r["reason"] and "\n" not in r["reason"]
 
 
-@dataclasses.dataclass
-class _Fuzzy16(Fuzzy):
-    """A Fuzzy config with 16 independent rule outputs (the search's ``all16`` mode)."""
-
-    rule_outputs: list | None = None
-
-
 def test_certify_takes_skew_symmetric_rule_outputs_and_refuses_others():
     n = np.array(_perturbed().output_parameters)
     skew = np.concatenate([n, -n[::-1]])  # tau_{17-i} = -tau_i (Table I)
-    r = se.certify(_Fuzzy16(rule_outputs=skew.tolist(), ranges=WIDE), degree=4)
+    r = se.certify(Fuzzy(rule_outputs=skew.tolist(), ranges=WIDE), degree=4)
     assert "degree must be >= 8" in r["reason"]  # reached the general rule base as n1..n8
     broken = skew.copy()
     broken[10] += 1.0
-    r = se.certify(_Fuzzy16(rule_outputs=broken.tolist(), ranges=WIDE), degree=4)
+    r = se.certify(Fuzzy(rule_outputs=broken.tolist(), ranges=WIDE), degree=4)
     assert r["status"] == "refused" and "skew symmetry" in r["reason"]
     assert f"{np.mean(broken):.4g}" in r["reason"]
 
@@ -261,7 +279,7 @@ def test_search_throughput_fields():
     assert r["ratio_met"] == (r["ratio"] >= r["target_ratio"])
     assert r["outcomes_agree"] in (0.0, 0.5, 1.0)
     assert sum(r["batch_outcomes"].values()) == 64
-    assert r["torque_limit"] == se.search_scenario(Fuzzy()).torque_limit
+    assert r["torque_limit"] == synthesis.search_scenario(Fuzzy()).torque_limit
 
 
 def test_bench_search_command_prints_the_fields(capsys):

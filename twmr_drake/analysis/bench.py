@@ -39,9 +39,9 @@ from pydrake.systems.primitives import (
 
 from twmr_drake.analysis import batch
 from twmr_drake.analysis.experiments import EXPERIMENTS, scenario_for
-from twmr_drake.analysis.synthesis_eval import held_out_box, search_scenario
+from twmr_drake.analysis.synthesis import ROA_BOX_HALF_WIDTHS, search_scenario
 from twmr_drake.control.design import design_lqr
-from twmr_drake.control.registry import ALL_CONTROLLER_NAMES, controller_config
+from twmr_drake.control.registry import controller_config
 from twmr_drake.hardware.system import load_profile
 from twmr_drake.model import dynamics
 from twmr_drake.model.paper import CONTROLLER_PERIOD
@@ -244,7 +244,7 @@ def run_bench(
 #: loops per wall second, and the ratio to Drake's MonteCarloSimulation measured in the same run.
 SEARCH_TARGET_LOOPS_PER_S = 2000.0
 SEARCH_TARGET_RATIO = 10.0
-#: The search's controller in the registry (issue 14); the paper's FLC stands in until it exists.
+#: The search's controller in the registry (issue 14, the shipped winner of the default search).
 SEARCH_CONTROLLER = "flc_synth_roa"
 
 
@@ -262,10 +262,10 @@ def search_throughput(
     (:class:`twmr_drake.analysis.batch.BatchLoop`, the loop the search evaluates), against Drake's
     ``MonteCarloSimulation`` on the same scenario in the same run.
 
-    The scenario is the search's (:func:`twmr_drake.analysis.synthesis_eval.search_scenario`) with
-    ``config`` (default: the registry's :data:`SEARCH_CONTROLLER` if registered, else the paper's
-    FLC), its torque limit replaced by ``torque_limit`` [N·m] if given; initial states uniform in
-    the box of :func:`twmr_drake.analysis.synthesis_eval.held_out_box` (the search's box), drawn
+    The scenario is the search's (:func:`twmr_drake.analysis.synthesis.search_scenario`) with
+    ``config`` (default: the registry's :data:`SEARCH_CONTROLLER`), its torque limit replaced by
+    ``torque_limit`` [N·m] if given; initial states uniform in the search's box
+    (:data:`twmr_drake.analysis.synthesis.ROA_BOX_HALF_WIDTHS`), drawn
     from ``default_rng(seed)``.  The batch side runs on a warmed
     :class:`~twmr_drake.analysis.batch.BatchPool` of ``workers`` processes (1: this process); the
     Drake side is ``batch._montecarlo`` (serial; the binding has no parallelism), and the batch
@@ -280,14 +280,13 @@ def search_throughput(
         ``batch_wall_s``, ``montecarlo_wall_s``, ``pool_startup_s``, ``batch_outcomes``,
         ``fell_fraction`` (a fallen loop leaves the batch early, so the rate depends on it).
     """
-    if config is None:  # the search's named controller once it is registered, else the paper's
-        config = controller_config(
-            SEARCH_CONTROLLER if SEARCH_CONTROLLER in ALL_CONTROLLER_NAMES else "flc"
-        )
+    if config is None:
+        config = controller_config(SEARCH_CONTROLLER)
     scenario = search_scenario(config, duration=duration)
     if torque_limit is not None:
         scenario = dataclasses.replace(scenario, torque_limit=float(torque_limit))
-    lo, hi = held_out_box()
+    hi = np.asarray(ROA_BOX_HALF_WIDTHS, dtype=float)
+    lo = -hi
     X = batch.sample_box(samples, lo, hi, np.random.default_rng(seed))
     startup = 0.0
     if workers > 1:

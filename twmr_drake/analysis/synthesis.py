@@ -37,10 +37,13 @@ Objectives
     :data:`ROA_BOX_HALF_WIDTHS`, seeded) from which the loop settles within :data:`DURATION`
     (the batch evaluator's band: 2 cm, 0.01 rad over the final second).
 ``push`` (maximize)
-    The largest impulse [N·s] of a 0.1 s push at t = 1 s, from rest at the origin, that the loop
-    recovers from (settles) for both push directions, by a 16-ary bisection: each round evaluates
-    16 impulses of the bracket and both signs in one batch (:data:`PUSH_ROUNDS` rounds over
-    [0, :data:`PUSH_MAX_IMPULSE`]).
+    The largest impulse [N·s] of a 0.1 s push at t = 1 s (:func:`push_of`), from rest at the
+    origin, that the loop recovers from (:func:`recovered`) for both push directions within
+    :data:`PUSH_RUN`, by the push protocol :func:`push_tolerance`: a 16-ary bisection, each round
+    evaluating 16 impulses of the bracket and both signs in one batch (:data:`PUSH_ROUNDS` rounds
+    over [0, :data:`PUSH_MAX_IMPULSE`]).  The held-out validation
+    (:mod:`twmr_drake.analysis.synthesis_eval`) measures its push tolerance in the Drake diagram
+    by the same protocol and rule (bisection, one run at a time).
 ``tracking`` (minimize)
     The time [s] after which the wheel stays within 2 cm of x_d under fig16's modified reference
     (15) (x_d = 1.5 m), plus the penalty :data:`BACKWARD_WEIGHT` per metre of backward motion
@@ -109,6 +112,9 @@ __all__ = [
     "search_hardware",
     "search_scenario",
     "roa_states",
+    "recovered",
+    "push_of",
+    "push_tolerance",
     "starting_points",
     "config_from_params",
     "evaluate",
@@ -141,8 +147,7 @@ RANGE_FACTORS = (0.2, 5.0)
 #: CMA-ES's initial step, in the search space normalized to [0, 1] per parameter (optuna): 3.6 N·m
 #: for a rule output, a factor 1.10 for a range.
 SIGMA0 = 0.03
-#: The push objective: force of the reference pulse [N] (impulse = scale · force · duration).
-PUSH_FORCE = 10.0
+#: The push protocol (:func:`push_of`, :func:`push_tolerance`): the pulse's length and start.
 PUSH_DURATION = 0.1  # [s]
 PUSH_START = 1.0  # [s]
 PUSH_RUN = 6.0  # [s] simulated (the push's recovery must settle by then)
@@ -207,6 +212,80 @@ def roa_states(n_states: int = DEFAULT_STATES, seed: int = 0) -> np.ndarray:
     from ``numpy.random.default_rng(seed)``."""
     hw = np.asarray(ROA_BOX_HALF_WIDTHS, dtype=float)
     return sample_box(int(n_states), -hw, hw, np.random.default_rng(seed))
+
+
+def recovered(outcome, max_abs_torque, max_abs_rate, motor: MotorConfig | None) -> np.ndarray:
+    """The search's rule for "recovered" (module docstring), elementwise: the run settled
+    (``outcome`` codes of :data:`~twmr_drake.analysis.batch.OUTCOMES`), its largest applied
+    command ``max_abs_torque`` [N·m] is within the motor's torque limit and, when the motor has no
+    voltage envelope, its largest relative wheel rate ``max_abs_rate`` |ẋ/r − θ̇| [rad/s] while
+    upright is at most the no-load rate.  ``motor`` None (no drive model): settled alone."""
+    ok = np.asarray(outcome) == SETTLED
+    if motor is None:
+        return ok
+    if motor.torque_limit is not None:
+        ok = ok & (np.asarray(max_abs_torque, float) <= motor.torque_limit + 1e-9)
+    if not motor.limit_voltage:
+        ok = ok & (np.asarray(max_abs_rate, float) <= motor.no_load_wheel_rate)
+    return ok
+
+
+def push_of(impulse: float) -> Push:
+    """The push of the push protocol: a :data:`PUSH_DURATION` pulse at :data:`PUSH_START` whose
+    impulse F·Δt is ``impulse`` [N·s] (negative: leftward)."""
+    return Push(start=PUSH_START, force=float(impulse) / PUSH_DURATION, duration=PUSH_DURATION)
+
+
+def push_tolerance(
+    recovered_of,
+    *,
+    max_impulse: float = PUSH_MAX_IMPULSE,
+    points: int = PUSH_POINTS,
+    rounds: int = PUSH_ROUNDS,
+) -> dict:
+    """The push protocol: the largest impulse [N·s] in [0, ``max_impulse``] recovered from, by a
+    ``points``-ary bisection over ``rounds`` rounds (recovery is taken to be monotone in the
+    impulse).
+
+    Each round evaluates the ``points`` impulses ``lo + (hi − lo)·k/points`` (k = 1..points; once
+    ``hi`` is known not to be recovered from, k < points); the first one not recovered from becomes
+    ``hi``, the one before it ``lo``.  ``points=2`` is plain bisection (the Drake validation, one
+    run at a time); the search evaluates :data:`PUSH_POINTS` at once in one batch.
+
+    Parameters
+    ----------
+    recovered_of : callable
+        ndarray (k,) of impulses [N·s], ascending → bool ndarray (k,): recovered from the push of
+        each impulse in both directions (:func:`push_of`, :func:`recovered`).  A serial evaluator
+        may stop at its first failure and report the rest False (only the first one counts).
+
+    Returns
+    -------
+    dict
+        ``impulse`` (the tolerance, ``lo``), ``bracket`` [lo, hi], ``closed`` (False: every
+        impulse up to ``max_impulse`` was recovered from, the tolerance is a lower bound) and
+        ``trials`` [(impulse, recovered), ...].
+    """
+    if isinstance(points, bool) or not isinstance(points, int) or points < 2:
+        raise SweepConfigError(f"push points must be an integer >= 2, got {points!r}")
+    if isinstance(rounds, bool) or not isinstance(rounds, int) or rounds < 1:
+        raise SweepConfigError(f"push rounds must be an integer >= 1, got {rounds!r}")
+    lo, hi, hi_failed, trials = 0.0, float(max_impulse), False, []
+    for _ in range(rounds):
+        k = np.arange(1, points if hi_failed else points + 1)
+        grid = lo + (hi - lo) * k / points
+        ok = np.asarray(recovered_of(grid), dtype=bool).reshape(-1)
+        trials += [(float(g), bool(o)) for g, o in zip(grid, ok, strict=True)]
+        bad = np.flatnonzero(~ok)
+        if bad.size == 0:
+            lo = float(grid[-1])
+            if not hi_failed:  # recovered at max_impulse itself
+                hi = lo
+                break
+            continue
+        j = int(bad[0])  # the first impulse not recovered from
+        lo, hi, hi_failed = (float(grid[j - 1]) if j > 0 else lo), float(grid[j]), True
+    return {"impulse": lo, "bracket": [lo, hi], "closed": hi_failed, "trials": trials}
 
 
 # ------------------------------------------------------------------------------- parameters
@@ -287,10 +366,7 @@ class _Evaluator:
         return r
 
     def _recovered(self, r) -> np.ndarray:
-        ok = (r.outcome == SETTLED) & (r.max_abs_torque <= self.motor.torque_limit + 1e-9)
-        if not self.motor.limit_voltage:
-            ok &= r.max_abs_rate <= self.motor.no_load_wheel_rate
-        return ok
+        return recovered(r.outcome, r.max_abs_torque, r.max_abs_rate, self.motor)
 
     def roa(self, config) -> dict:
         r = self._batch(search_scenario(config, profile=self.profile), self.states)
@@ -298,26 +374,15 @@ class _Evaluator:
         return {"score": float(np.mean(ok)), "recovered": int(ok.sum()), "counts": r.counts()}
 
     def push(self, config) -> dict:
-        push = Push(start=PUSH_START, force=PUSH_FORCE, duration=PUSH_DURATION)
-        s = search_scenario(config, profile=self.profile, push=push, duration=PUSH_RUN)  # [s]
-        unit = PUSH_FORCE * PUSH_DURATION  # N·s per unit scale
-        lo, hi = 0.0, PUSH_MAX_IMPULSE
-        best = 0.0
-        for _ in range(PUSH_ROUNDS):
-            grid = np.linspace(lo, hi, PUSH_POINTS + 1)[1:]
-            scales = np.concatenate([grid, -grid]) / unit
+        s = search_scenario(config, profile=self.profile, push=push_of(1.0), duration=PUSH_RUN)
+
+        def recovered_of(impulses):  # both signs of every impulse in one batch
+            scales = np.r_[impulses, -impulses]  # push_of(1.0) is 1 N·s: the scale is the impulse
             r = self._batch(s, np.zeros((len(scales), 4)), push_scale=scales)
             ok = self._recovered(r)
-            both = ok[: len(grid)] & ok[len(grid) :]
-            bad = np.flatnonzero(~both)
-            if bad.size == 0:
-                best = float(grid[-1])
-                break
-            j = int(bad[0])  # the first impulse not recovered from
-            if j > 0:
-                best = float(grid[j - 1])
-            lo, hi = (grid[j - 1] if j > 0 else lo), grid[j]
-        return {"score": best}
+            return ok[: len(impulses)] & ok[len(impulses) :]
+
+        return {"score": push_tolerance(recovered_of)["impulse"]}
 
     def tracking(self, config) -> dict:
         s = load_scenario_named(TRACKING_SCENARIO)

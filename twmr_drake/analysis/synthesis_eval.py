@@ -13,11 +13,13 @@ k, 2k, the LQR and the FTPC (:data:`BASELINES`, names of :mod:`twmr_drake.contro
     :func:`held_out_box`, from their own random stream (:data:`HELD_OUT_STREAM`), so they are not a
     search's ``default_rng(seed)`` draws; the settled fraction uses the batch evaluator's rule
     (:func:`twmr_drake.analysis.batch.classify_result`);
-  - **push tolerance**: the largest impulse F·Δt of a :data:`PUSH_DURATION` pulse at
-    :data:`PUSH_START` (from rest) after which the loop is upright and balanced (|θ − θ_r| ≤
-    ``SETTLE_BAND_THETA`` over the final ``SETTLE_HOLD``; the wheel may still be on its way back),
-    by doubling from ``sim.push.INITIAL_FORCE`` and bisection up to ``sim.push.MAX_FORCE``
-    (recovery is taken to be monotone in the force);
+  - **push tolerance**: the search's push protocol and rule, in the Drake diagram: the largest
+    impulse F·Δt of the pulse of :func:`twmr_drake.analysis.synthesis.push_of` (from rest) that
+    the loop recovers from in both directions
+    (:func:`~twmr_drake.analysis.synthesis.recovered`: settled by the end of the
+    ``synthesis.PUSH_RUN`` run, within the drive's limits), by the bisection of
+    :func:`~twmr_drake.analysis.synthesis.push_tolerance` over [0, ``synthesis.PUSH_MAX_IMPULSE``]
+    (recovery is taken to be monotone in the impulse);
   - **tracking** with the modified reference (15) (the ``setpoint_modified`` task of
     :mod:`twmr_drake.analysis.compare`, x_d = 1.5 m): the time the wheel first comes within
     ``SETTLE_BAND_X`` of x_d and its backward motion on the way;
@@ -47,6 +49,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import statistics
+import time
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -63,33 +66,43 @@ from twmr_drake.analysis.headline import BALANCING_TILT, SATURATED_AT
 from twmr_drake.analysis.pool import process_map
 from twmr_drake.analysis.roa import certificates
 from twmr_drake.analysis.roa.sampled import grid_map, slice_axes
+from twmr_drake.analysis.synthesis import (
+    PUSH_DURATION,
+    PUSH_MAX_IMPULSE,
+    PUSH_RUN,
+    PUSH_START,
+    ROA_BOX_HALF_WIDTHS,
+    SEARCH_PROFILES,
+    push_of,
+    push_tolerance,
+    recovered,
+    search_hardware,
+)
 from twmr_drake.analysis.verdicts import is_noisy, profile_config
 from twmr_drake.control.configs import Fuzzy
-from twmr_drake.control.registry import ALL_CONTROLLER_NAMES, controller_config
+from twmr_drake.control.registry import (
+    NAMED_CONTROLLER_NAMES,
+    SYNTHESIZED_CONTROLLER_NAMES,
+    controller_config,
+)
 from twmr_drake.errors import CertificateError, SweepConfigError, TwmrError
 from twmr_drake.scenarios import Push, Scenario, validate_scenario
-from twmr_drake.sim.metrics import SETTLE_BAND_THETA, SETTLE_HOLD, target_position
-from twmr_drake.sim.push import FORCE_RESOLUTION, INITIAL_FORCE, MAX_FORCE
+from twmr_drake.sim.metrics import target_position
 from twmr_drake.sim.runner import simulate
-
-try:  # synth's search module (issue 14, part 1) may not be on this branch yet: its box wins
-    from twmr_drake.analysis import synthesis as _synthesis
-except ImportError:  # pragma: no cover - depends on the merge
-    _synthesis = None
 
 __all__ = [
     "BASELINES",
+    "DEFAULT_STATES",
+    "DEFAULT_SEEDS",
+    "DEFAULT_PUSH_TRIALS",
+    "DEFAULT_CERTIFICATE_TOL",
     "PROFILES",
-    "HELD_OUT_BOX_HALF_WIDTHS",
     "HELD_OUT_STREAM",
-    "PUSH_START",
-    "PUSH_DURATION",
     "REGULATION_DURATION",
     "TRACKING_TASK",
     "held_out_box",
     "held_out_states",
     "controller_set",
-    "search_scenario",
     "validate",
     "validation_sentences",
     "validation_markdown",
@@ -98,21 +111,22 @@ __all__ = [
     "certificate_table",
 ]
 
+#: The default sizes of :func:`validate` (and of ``twmr-drake synthesize``): held-out states,
+#: sensor-noise seeds of a noisy profile, impulses of a push bisection (each in both directions).
+DEFAULT_STATES = 16
+DEFAULT_SEEDS = 5
+DEFAULT_PUSH_TRIALS = 10
+#: The relative tolerance of the certificates' level bisection (:func:`certify`).
+DEFAULT_CERTIFICATE_TOL = 0.02
 #: The compared controllers (control/registry.py names), beside the synthesized ones.
 BASELINES = ("flc", "linear_k", "linear_2k", "lqr", "ftpc")
 #: The default profiles: the paper's model and the hardware one (hardware/profiles/).
 PROFILES = ("nominal", "hardware")
-#: Half-widths [m, m/s, rad, rad/s] of the held-out box, centred on the upright origin, used when
-#: the search module defines no ``ROA_BOX_HALF_WIDTHS``: in it the LQR and the FTPC settle from
-#: every state and the paper's FLC from almost none (nominal batch evaluator): room for a search.
-HELD_OUT_BOX_HALF_WIDTHS = (0.3, 0.3, 0.2, 0.5)
 #: Spawn key of the held-out stream: SeedSequence(seed, spawn_key=(14,)) (issue 14) is a stream
 #: independent of default_rng(seed), which the searches draw from.
 HELD_OUT_STREAM = 14
-#: The push of the push-tolerance runs: start [s] (from rest) and pulse length [s].
-PUSH_START = 1.0
-PUSH_DURATION = Push.duration
-#: Simulated time of a held-out or push run [s] (the batch evaluator's ten-second loops).
+#: Simulated time of a held-out run [s] (the batch evaluator's ten-second loops; a push run is the
+#: search's ``PUSH_RUN``).
 REGULATION_DURATION = 10.0
 #: The compare task whose reference is (15).
 TRACKING_TASK = "setpoint_modified"
@@ -122,10 +136,9 @@ _CURVE_STRIDE = 5
 
 # -------------------------------------------------------------------------- states and controllers
 def held_out_box() -> tuple[np.ndarray, np.ndarray]:
-    """(low, high) [m, m/s, rad, rad/s]: ± the search's ``ROA_BOX_HALF_WIDTHS`` if its module has
-    one, else ± :data:`HELD_OUT_BOX_HALF_WIDTHS`."""
-    hw = getattr(_synthesis, "ROA_BOX_HALF_WIDTHS", None) or HELD_OUT_BOX_HALF_WIDTHS
-    hw = np.asarray(hw, dtype=float).reshape(4)
+    """(low, high) [m, m/s, rad, rad/s]: ± the search's box
+    (:data:`twmr_drake.analysis.synthesis.ROA_BOX_HALF_WIDTHS`)."""
+    hw = np.asarray(ROA_BOX_HALF_WIDTHS, dtype=float).reshape(4)
     return -hw, hw
 
 
@@ -163,28 +176,20 @@ def controller_set(configs, baselines: Sequence[str] = BASELINES) -> dict:
     out = {}
     for name, c in list(named.items()) + [(b, b) for b in baselines if b not in named]:
         if isinstance(c, str):
-            if c not in ALL_CONTROLLER_NAMES:
+            if c not in NAMED_CONTROLLER_NAMES:
                 raise SweepConfigError(
-                    f"controller {c!r}: unknown; known: {', '.join(ALL_CONTROLLER_NAMES)}"
+                    f"controller {c!r}: unknown; known: {', '.join(NAMED_CONTROLLER_NAMES)}"
                 )
             c = controller_config(c)
         out[str(name)] = c
     return out
 
 
-def search_scenario(config, *, duration: float = REGULATION_DURATION) -> Scenario:
-    """The regulation scenario the search evaluates ``config`` on: the search module's
-    ``search_scenario`` if it is installed, else a regulation with the hardware profile's motor
-    torque limit [N·m] (the part of the motor envelope a scenario carries)."""
-    if _synthesis is not None and hasattr(_synthesis, "search_scenario"):
-        return _synthesis.search_scenario(config, duration=duration)
-    limit = profile_config("hardware").motor.torque_limit
-    base = regulation_scenario("flc", duration=duration, torque_limit=limit)
-    return validate_scenario(dataclasses.replace(base, controller=config, name="search"))
-
-
-def _regulation(name: str, config, *, push: Push | None = None) -> Scenario:
-    base = regulation_scenario("lqr", duration=REGULATION_DURATION, push=push)
+def _regulation(
+    name: str, config, *, push: Push | None = None, duration: float | None = None
+) -> Scenario:
+    duration = REGULATION_DURATION if duration is None else duration  # [s]
+    base = regulation_scenario("lqr", duration=duration, push=push)
     return validate_scenario(dataclasses.replace(base, controller=config, name=f"validate_{name}"))
 
 
@@ -194,17 +199,17 @@ def _tracking(name: str, config) -> Scenario:
 
 
 def _hardware(profile: str):
-    """The HardwareConfig of a profile name: a search condition of the search module (its
-    ``SEARCH_PROFILES``, via ``search_hardware``) or a profile of hardware/profiles."""
-    if profile in getattr(_synthesis, "SEARCH_PROFILES", ()):
-        return _synthesis.search_hardware(profile)
+    """The HardwareConfig of a profile name: a search condition (``synthesis.SEARCH_PROFILES``,
+    via ``search_hardware``) or a profile of hardware/profiles."""
+    if profile in SEARCH_PROFILES:
+        return search_hardware(profile)
     return profile_config(profile)
 
 
 def _noise_seeds(profile: str, seeds: int) -> list[int]:
     """Noise seeds 0..seeds−1 (Scenario.seed is 0) under a noisy profile, [0] under any other (the
     nominal model, a search condition: no sensor noise, one run is all runs)."""
-    noiseless = profile == "nominal" or profile in getattr(_synthesis, "SEARCH_PROFILES", ())
+    noiseless = profile == "nominal" or profile in SEARCH_PROFILES
     return [0] if noiseless or not is_noisy(profile) else list(range(int(seeds)))
 
 
@@ -244,13 +249,19 @@ def _range_exceeded(result) -> list[float] | None:
     return [float(v) for v in np.mean(np.abs(e) > np.asarray(config.ranges, float), axis=0)]
 
 
-def _balanced(result) -> bool:
-    """Upright and within SETTLE_BAND_THETA of θ_r over the final SETTLE_HOLD (the push rule)."""
-    if result.status == "fell" or len(result.t) < 2:
-        return False
-    tail = result.t >= result.t[-1] - SETTLE_HOLD - 1e-9
-    e = result.state[tail, 2] - result.reference[tail, 2]
-    return bool(np.all(np.abs(e) <= SETTLE_BAND_THETA))
+def _recovered(result, hw) -> bool:
+    """The search's rule (:func:`twmr_drake.analysis.synthesis.recovered`) for one Drake run:
+    settled (``classify_result``), and within the drive's torque and, without a voltage envelope,
+    speed limits while upright."""
+    code = OUTCOMES.index(classify_result(result)[0])
+    motor = hw.motor if hw is not None and hw.actuation else None
+    over = np.flatnonzero(np.abs(result.state[:, 2]) > BALANCING_TILT)
+    n = int(over[0]) if len(over) else len(result.t)
+    r = result.scenario.plant.params.wheel_radius
+    rate = result.state[:n, 1] / r - result.state[:n, 3]
+    umax = float(np.max(np.abs(result.torque[:n]))) if n else 0.0
+    rmax = float(np.max(np.abs(rate))) if n else 0.0
+    return bool(recovered(code, umax, rmax, motor))
 
 
 def _run_states(task: dict) -> dict:
@@ -270,55 +281,27 @@ def _run_states(task: dict) -> dict:
 
 
 def _run_push(task: dict) -> dict:
-    """Worker: the push tolerance [N·s] of one controller, profile and seed (bisection)."""
+    """Worker: the push tolerance [N·s] of one controller, profile and seed: the search's push
+    protocol (:func:`~twmr_drake.analysis.synthesis.push_tolerance`, bisection, at most
+    ``task["trials"]`` impulses, both directions each) in the Drake diagram."""
     hw = _hardware(task["profile"])
-    trials = []
 
-    def recovered(force: float) -> bool:
-        push = Push(start=PUSH_START, force=float(force), duration=PUSH_DURATION)
-        r = simulate(
-            _regulation(task["name"], task["config"], push=push),
-            hardware=hw,
-            seed=task["seed"],
-            compute_metrics=False,
-        )
-        ok = _balanced(r)
-        trials.append((float(force), ok))
-        return ok
+    def ok(impulse: float) -> bool:
+        s = _regulation(task["name"], task["config"], push=push_of(impulse), duration=task["run"])
+        r = simulate(s, hardware=hw, seed=task["seed"], compute_metrics=False)
+        return _recovered(r, hw)
 
-    budget = int(task["trials"])
-    if not recovered(0.0):
-        return {
-            "force": 0.0,
-            "impulse": 0.0,
-            "bracket": [0.0, 0.0],
-            "closed": True,
-            "trials": trials,
-        }
-    lo, hi, force = 0.0, None, INITIAL_FORCE
-    while len(trials) < budget:  # bracket by doubling up to MAX_FORCE
-        if not recovered(force):
-            hi = force
-            break
-        lo = force
-        if force >= MAX_FORCE:
-            hi = force  # recovers from the largest push tried: a lower bound
-            break
-        force = min(2.0 * force, MAX_FORCE)
-    hi = force if hi is None else hi
-    while len(trials) < budget and hi - lo > FORCE_RESOLUTION:
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if recovered(mid) else (lo, mid)
-    tried = {f: ok for f, ok in trials}
-    return {
-        "force": lo,
-        "impulse": lo * PUSH_DURATION,
-        "bracket": [lo, hi],
-        # False: the budget ran out while doubling (hi untried) or every force up to MAX_FORCE
-        # was recovered from; the tolerance is then a lower bound
-        "closed": tried.get(hi) is False,
-        "trials": trials,
-    }
+    def recovered_of(impulses):
+        out = np.zeros(len(impulses), dtype=bool)
+        for i, impulse in enumerate(impulses):  # ascending: the first failure ends the round
+            if not (ok(impulse) and ok(-impulse)):
+                break
+            out[i] = True
+        return out
+
+    # bisection: 2 impulses in the first round, one in each further round
+    res = push_tolerance(recovered_of, points=2, rounds=int(task["trials"]) - 1)
+    return res
 
 
 def _run_tracking(task: dict) -> dict:
@@ -342,7 +325,9 @@ def _run_tracking(task: dict) -> dict:
 
 
 def _run(task: dict) -> dict:
-    return {"states": _run_states, "push": _run_push, "tracking": _run_tracking}[task["kind"]](task)
+    cpu = time.process_time()
+    res = {"states": _run_states, "push": _run_push, "tracking": _run_tracking}[task["kind"]](task)
+    return {**res, "cpu_time_s": time.process_time() - cpu}
 
 
 # ---------------------------------------------------------------------------------------- validate
@@ -365,13 +350,13 @@ def validate(
     configs,
     *,
     profiles: Sequence[str] = PROFILES,
-    seeds: int = 5,
-    n_states: int = 16,
+    seeds: int = DEFAULT_SEEDS,
+    n_states: int = DEFAULT_STATES,
     seed: int = 0,
     baselines: Sequence[str] = BASELINES,
     box=None,
     push: bool = True,
-    push_trials: int = 10,
+    push_trials: int = DEFAULT_PUSH_TRIALS,
     tracking: bool = True,
     workers: int = 2,
 ) -> dict:
@@ -390,7 +375,8 @@ def validate(
     n_states : int
         Held-out initial states (:func:`held_out_states` with ``seed`` and ``box``).
     push, tracking : bool
-        Also measure the push tolerance (at most ``push_trials`` runs each) and the tracking.
+        Also measure the push tolerance (at most ``push_trials`` impulses, each in both
+        directions: 2·``push_trials`` runs of ``synthesis.PUSH_RUN`` at most) and the tracking.
     workers : int
         Processes (:func:`twmr_drake.analysis.pool.process_map`; 1: this process, same results).
 
@@ -425,13 +411,17 @@ def validate(
                 common = dict(name=name, config=config, profile=profile, seed=s)
                 tasks.append(dict(common, kind="states", states=states))
                 if push:
-                    tasks.append(dict(common, kind="push", trials=push_trials))
+                    tasks.append(dict(common, kind="push", trials=push_trials, run=PUSH_RUN))
                 if tracking:
                     tasks.append(dict(common, kind="tracking"))
+    wall = time.perf_counter()
     results = list(process_map(_run, tasks, workers))
-    by = {}
+    wall = time.perf_counter() - wall
+    by, cpu = {}, {}
     for task, res in zip(tasks, results, strict=True):
         by.setdefault((task["name"], task["profile"], task["kind"]), []).append(res)
+        key = f"{task['profile']}/{task['kind']}"
+        cpu[key] = cpu.get(key, 0.0) + res["cpu_time_s"]
 
     rows, outcomes, pushes, curves = [], {}, {}, {}
     for name in controllers:
@@ -482,12 +472,21 @@ def validate(
         "seed": int(seed),
         "box": {"low": np.asarray(lo, float).tolist(), "high": np.asarray(hi, float).tolist()},
         "states": states.tolist(),
-        "push": {"start": PUSH_START, "duration": PUSH_DURATION, "trials": int(push_trials)},
+        "push": {
+            "start": PUSH_START,
+            "duration": PUSH_DURATION,
+            "run": PUSH_RUN,
+            "max_impulse": PUSH_MAX_IMPULSE,
+            "trials": int(push_trials),
+        },
         "tracking_task": TRACKING_TASK,
         "rows": rows,
         "outcomes": outcomes,
         "push_trials": pushes,
         "tracking_curves": curves,
+        # what the runs cost: wall [s] and CPU seconds of the workers per profile/kind
+        "wall_time_s": wall,
+        "cpu_time_s": cpu,
     }
     out["sentences"] = validation_sentences(out)
     return out
@@ -650,7 +649,7 @@ def certify(
     torque_limit: float | None = None,
     degree: int | None = None,
     solver: str = "csdp",
-    rel_tol: float = 0.02,
+    rel_tol: float = DEFAULT_CERTIFICATE_TOL,
 ) -> dict:
     """The SOS certificate of a controller config's continuous loop, or why there is none.
 
@@ -671,6 +670,9 @@ def certify(
     out = {"controller": name, "torque_limit": torque_limit, "rho": None, "theta_range": None}
     out.update(theta0_pure_tilt=None, limited_by=None, status=None, reason=None, certificate=None)
     try:
+        if isinstance(config, str) and config in SYNTHESIZED_CONTROLLER_NAMES:
+            # its explicit outputs, not the config's default gains (certificates.certify)
+            config = controller_config(config)
         if isinstance(config, str):
             if config in certificates.UNAVAILABLE:
                 out.update(status="unavailable", reason=certificates.UNAVAILABLE[config])
