@@ -26,6 +26,7 @@ EXPECTED = {
     "03_paper_experiments.ipynb",
     "04_hardware_effects.ipynb",
     "05_region_of_attraction.ipynb",
+    "06_synthesized_flc.ipynb",
 }
 QUICK_FLAG = 'QUICK = os.environ.get("TWMR_NOTEBOOK_QUICK") == "1"'
 CELL_TIMEOUT = 300  # [s] per cell
