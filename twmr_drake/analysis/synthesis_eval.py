@@ -35,13 +35,17 @@ k, 2k, the LQR and the FTPC (:data:`BASELINES`, names of :mod:`twmr_drake.contro
   there is none; :func:`certificate_table` puts it beside the paper's FLC and the LQR.
 
 What the defaults cost, in Drake runs: per controller (1 + the config's, 5 baselines) and per
-run of a profile (1 nominal, 5 hardware seeds) 16 held-out runs of 10 s, up to 10 push trials of
-10 s and one tracking run of 25 s: about 1100 runs for one synthesized config, a hardware run
-costing about four nominal ones (its Python sensor, estimator and drive-train model, the finer
+run of a profile (1 nominal, :data:`DEFAULT_SEEDS` hardware seeds) :data:`DEFAULT_STATES` held-out
+runs of 10 s, up to 2·:data:`DEFAULT_PUSH_TRIALS` push runs of ``synthesis.PUSH_RUN`` (a bisection
+stops a round at its first failure, and a fall ends a run early) and one tracking run of 25 s:
+at most about 1300 runs for one synthesized config under both default profiles, a hardware run
+costing several nominal ones (its Python sensor, estimator and drive-train model, the finer
 integrator accuracy).  ``n_states``, ``seeds``, ``push_trials``, the baselines and the profiles
-bound it, ``workers`` spreads it over processes (:mod:`twmr_drake.analysis.pool`); the tests use
-a few runs.  A certificate of a general rule base (:func:`certify`, SOS degree 8) costs far more
-than one of a vertex-matched rule base or a linear law (degree 4–6).
+bound it, ``workers`` spreads it over processes (:mod:`twmr_drake.analysis.pool`); the result
+records its wall time and the workers' CPU seconds per profile and kind (``cpu_time_s``); the
+tests use a few runs.  A certificate of a general rule base (:func:`certify`, SOS degree 8, eight
+orthant programs per level) costs far more than one of a vertex-matched rule base or a linear law
+(degree 4–6).
 """
 
 from __future__ import annotations

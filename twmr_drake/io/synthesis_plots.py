@@ -68,7 +68,7 @@ def plot_push_recovery(result: dict):
         ax.set_ylim(-0.05, 1.05)
         ax.set_title(profile, fontsize=9)
         ax.legend(fontsize=7)
-    return finish_figure(fig, None, "push recovery (upright and balanced after the push)")
+    return finish_figure(fig, None, "push recovery (settled after the push, both directions)")
 
 
 def plot_tracking(result: dict):
