@@ -229,6 +229,7 @@ def test_these_commands_have_out():
         "sweep",
         "calibrate",
         "sensitivity",
+        "synthesize",
     }
 
 
