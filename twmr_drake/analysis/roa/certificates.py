@@ -855,9 +855,10 @@ def certify_rule_base(
     rho_box = float(np.min(law.ranges**2 / np.diag(np.linalg.inv(S))))
 
     def rho_torque(u_max):
-        if u_max is None or law.torque_bound(np.full(4, np.inf)) <= u_max:
-            return None
         d = np.diag(np.linalg.inv(S))
+        # no torque cap when the bound holds on the whole box-limited set (the box binds first)
+        if u_max is None or law.torque_bound(np.sqrt(rho_box * d)) <= u_max:
+            return None
         lo, hi = 0.0, rho_box
         for _ in range(80):
             mid = 0.5 * (lo + hi)
