@@ -259,6 +259,34 @@ def test_synthesize_validates_and_certifies_the_winner(tmp_path, short, monkeypa
     assert md.count("| flc_synth_roa |") == 3 + 2 and "Certified regions" in md
 
 
+def test_controller_option_validates_the_shipped_winner_without_a_search(
+    tmp_path, monkeypatch, capsys
+):
+    monkeypatch.setattr(synthesis_eval, "REGULATION_DURATION", 3.0)  # [s] short held-out runs
+    calls = []
+
+    def table(configs, **options):  # the degree-8 certificate takes minutes: its inputs only
+        calls.append((configs, options))
+        return []
+
+    monkeypatch.setattr(synthesis_eval, "certificate_table", table)
+    argv = ["synthesize", "--controller", "flc_synth_roa", "--validation-states", "1"]
+    argv += ["--noise-seeds", "1", "--push-trials", "2", "--baselines", "lqr,ftpc"]
+    assert main(argv + ["--workers", "1", "--json", "--out", str(tmp_path)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert not (tmp_path / "study.journal").exists()  # no search
+    assert (
+        summary["controller"] == "flc_synth_roa"
+        and "--controller flc_synth_roa" in (summary["command"])
+    )
+    assert summary["validation"]["controllers"] == ["flc_synth_roa", "lqr", "ftpc"]
+    assert summary["validation"]["profiles"] == ["nominal", "hardware", "envelope"]
+    ((configs, options),) = calls
+    assert configs == {"flc_synth_roa": controller_config("flc_synth_roa")}
+    assert options["include"] == ("lqr",)  # the certified baselines among those validated
+    assert options["torque_limit"] == synthesis.search_motor("envelope").torque_limit
+
+
 def test_unknown_objective_is_an_argument_error(tmp_path):
     with pytest.raises(SystemExit) as exc:
         _run(tmp_path, "--objective", "speed")
