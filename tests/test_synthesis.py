@@ -343,3 +343,18 @@ def test_tracking_score_is_reach_time_plus_the_backward_penalty():
     assert res["status"] == "completed" and res["backward_motion"] >= 0.0
     excess = max(0.0, res["backward_motion"] - synthesis.BACKWARD_TOLERANCE)
     assert res["score"] == pytest.approx(res["reach_time"] + synthesis.BACKWARD_WEIGHT * excess)
+
+
+@pytest.mark.parametrize(
+    "x, expected",
+    [
+        ([0.0, 1.49, 1.6, 1.51, 1.5], 0.3),  # overshoots beyond the band, then stays in it
+        ([1.5, 1.5, 1.5, 1.5, 1.5], 0.0),  # in the band throughout
+        ([0.0, 1.5, 1.5, 1.5, 1.45], None),  # leaves the band at the end
+        ([], None),
+    ],
+)
+def test_tracking_time_is_the_start_of_the_final_stretch_in_the_band(x, expected):
+    t = 0.1 * np.arange(len(x))  # [s]
+    got = synthesis.tracking_time(t, x, 1.5)
+    assert got == (None if expected is None else pytest.approx(expected))

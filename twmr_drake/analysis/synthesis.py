@@ -45,13 +45,14 @@ Objectives
     (:mod:`twmr_drake.analysis.synthesis_eval`) measures its push tolerance in the Drake diagram
     by the same protocol and rule (bisection, one run at a time).
 ``tracking`` (minimize)
-    The time [s] after which the wheel stays within 2 cm of x_d under fig16's modified reference
-    (15) (x_d = 1.5 m), plus the penalty :data:`BACKWARD_WEIGHT` per metre of backward motion
-    beyond :data:`BACKWARD_TOLERANCE` (x below its running maximum; the wheel must first roll back
-    to lean the body forward, so some is unavoidable).  A run still outside the band at the end
-    scores its duration plus 1 s per cm to go; a fall :data:`TRACKING_PENALTY`.  The batch
-    evaluator runs constant references only, so this objective is one Drake diagram run
-    (:func:`~twmr_drake.sim.runner.simulate` under :func:`search_hardware`) per trial.
+    The time [s] after which the wheel stays within 2 cm of x_d (:func:`tracking_time`) under
+    fig16's modified reference (15) (x_d = 1.5 m), plus the penalty :data:`BACKWARD_WEIGHT` per
+    metre of backward motion beyond :data:`BACKWARD_TOLERANCE` (x below its running maximum; the
+    wheel must first roll back to lean the body forward, so some is unavoidable).  A run still
+    outside the band at the end scores its duration plus 1 s per cm to go; a fall
+    :data:`TRACKING_PENALTY`.  The batch evaluator runs constant references only, so this
+    objective is one Drake diagram run (:func:`~twmr_drake.sim.runner.simulate` under
+    :func:`search_hardware`) per trial.  The validation's tracking time is the same rule.
 
 Constraints: the torque limit holds by construction (the command is saturated at it and clipped
 into the envelope); a state counts as recovered only if its largest applied command is within the
@@ -230,6 +231,20 @@ def recovered(outcome, max_abs_torque, max_abs_rate, motor: MotorConfig | None) 
     return ok
 
 
+def tracking_time(t, x, x_d: float) -> float | None:
+    """The tracking rule: the first sample time [s] from which the wheel position ``x`` [m] stays
+    within :data:`TRACKING_BAND` of ``x_d`` to the end of the run; None if it is outside at the
+    end (or there are no samples)."""
+    x = np.asarray(x, dtype=float)
+    if not len(x):
+        return None
+    inside = np.abs(x - x_d) <= TRACKING_BAND
+    if not inside[-1]:
+        return None
+    outside = np.flatnonzero(~inside)
+    return float(np.asarray(t, dtype=float)[0 if outside.size == 0 else int(outside[-1]) + 1])
+
+
 def push_of(impulse: float) -> Push:
     """The push of the push protocol: a :data:`PUSH_DURATION` pulse at :data:`PUSH_START` whose
     impulse F·Δt is ``impulse`` [N·s] (negative: leftward)."""
@@ -398,13 +413,10 @@ class _Evaluator:
         x_d = s.reference.setpoint
         backward = float(np.max(np.maximum.accumulate(x) - x)) if len(x) else 0.0
         out = {"backward_motion": backward, "status": r.status}
-        inside = np.abs(x - x_d) <= TRACKING_BAND
         if r.status == "fell" or not len(x):
             return {"score": TRACKING_PENALTY, **out}
-        outside = np.flatnonzero(~inside)
-        if inside[-1]:
-            reach = float(r.t[0 if outside.size == 0 else int(outside[-1]) + 1])
-        else:  # not there at the end: the duration plus 1 s per cm still to go
+        reach = tracking_time(r.t, x, x_d)
+        if reach is None:  # not there at the end: the duration plus 1 s per cm still to go
             reach = float(s.duration + 100.0 * abs(x[-1] - x_d))
         out["reach_time"] = reach
         excess = max(0.0, backward - BACKWARD_TOLERANCE)

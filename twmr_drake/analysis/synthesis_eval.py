@@ -21,8 +21,9 @@ k, 2k, the LQR and the FTPC (:data:`BASELINES`, names of :mod:`twmr_drake.contro
     :func:`~twmr_drake.analysis.synthesis.push_tolerance` over [0, ``synthesis.PUSH_MAX_IMPULSE``]
     (recovery is taken to be monotone in the impulse);
   - **tracking** with the modified reference (15) (the ``setpoint_modified`` task of
-    :mod:`twmr_drake.analysis.compare`, x_d = 1.5 m): the time the wheel first comes within
-    ``SETTLE_BAND_X`` of x_d and its backward motion on the way;
+    :mod:`twmr_drake.analysis.compare`, x_d = 1.5 m): the search's tracking rule
+    (:func:`twmr_drake.analysis.synthesis.tracking_time`: the time from which the wheel stays
+    within ``synthesis.TRACKING_BAND`` of x_d to the end of the run) and its backward motion;
 
   and gathers, per run, the evidence for why a controller loses: the time its command sits at the
   drive's torque limit and its wheel at the speed limit (the headline table's rule,
@@ -77,10 +78,12 @@ from twmr_drake.analysis.synthesis import (
     PUSH_START,
     ROA_BOX_HALF_WIDTHS,
     SEARCH_PROFILES,
+    TRACKING_BAND,
     push_of,
     push_tolerance,
     recovered,
     search_hardware,
+    tracking_time,
 )
 from twmr_drake.analysis.verdicts import is_noisy, profile_config
 from twmr_drake.control.configs import Fuzzy
@@ -315,12 +318,13 @@ def _run_tracking(task: dict) -> dict:
     sat, speed = _limit_times(r, hw)
     fell = r.status == "fell"
     k = r.metrics
+    target = target_position(r.scenario)  # x_d [m]
     return {
         "fell": fell,
-        "reach_time": None if fell else k.get("reach_time"),
+        "reach_time": None if fell else tracking_time(r.t, r.state[:, 0], target),
         "backward_motion": k.get("backward_motion"),
         "settled": classify_result(r)[0] == OUTCOMES[SETTLED],
-        "target": target_position(r.scenario),
+        "target": target,
         "saturation_time": sat,
         "speed_limit_time": speed,
         "t": r.t[::_CURVE_STRIDE].tolist(),
@@ -392,7 +396,7 @@ def validate(
         controller and profile: ``settled_fraction``, ``seed_fractions``, ``fell_fraction``,
         ``push_tolerance`` [N·s, median over seeds], ``push_tolerance_seeds``,
         ``push_bracket_closed`` (False: some tolerance is only a lower bound), ``tracking_time``
-        [s, median; None if some seed never reached x_d], ``tracking_times``,
+        [s, median; None if some seed ends outside the band], ``tracking_times``,
         ``tracking_reached``, ``backward_motion`` [m, max], ``saturation_time`` and
         ``speed_limit_time`` [s, mean per held-out run; None without that limit],
         ``range_exceeded`` (a fuzzy controller's share of samples with |e_j| > m_j per input, mean
@@ -500,7 +504,7 @@ def validate(
 _METRICS = (  # key, words, larger is better, format
     ("settled_fraction", "settles from", True, "{:.0%} of the held-out states"),
     ("push_tolerance", "recovers from pushes up to", True, "{:.2f} N*s"),
-    ("tracking_time", "reaches x_d along reference (15) in", False, "{:.2f} s"),
+    ("tracking_time", "stays near x_d along reference (15) from", False, "{:.2f} s"),
 )
 
 
@@ -584,7 +588,8 @@ def validation_markdown(result: dict) -> str:
     has_track = any("tracking_time" in r for r in result["rows"])
     head = ["controller", "profile", "settled (seeds)", "fell"]
     head += ["push tolerance [N*s]"] if has_push else []
-    head += ["reach x_d, ref. (15) [s]", "backward [m]"] if has_track else []
+    band = f"within {TRACKING_BAND * 100:g} cm of x_d from, ref. (15) [s]"
+    head += [band, "backward [m]"] if has_track else []
     head += ["at torque limit [s]", "at speed limit [s]", "beyond m_j (most)"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
 
