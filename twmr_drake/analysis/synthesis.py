@@ -70,8 +70,6 @@ import dataclasses
 import io
 import json
 import math
-import os
-import tempfile
 import time
 import warnings
 from importlib import resources
@@ -95,6 +93,7 @@ from twmr_drake.control.configs import Fuzzy, Linear
 from twmr_drake.control.design import design_lqr
 from twmr_drake.control.rulebase import output_parameters, rule_outputs
 from twmr_drake.errors import OutputError, SweepConfigError
+from twmr_drake.files import write_text
 from twmr_drake.hardware.drivetrain import GearboxConfig, MotorConfig
 from twmr_drake.hardware.system import HardwareConfig, load_profile
 from twmr_drake.model.paper import EXPERIMENTAL_GAINS, PAPER_RANGES
@@ -474,16 +473,8 @@ def evaluate(
 
 # ------------------------------------------------------------------------------------ files
 def _write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` via a temporary file in the same directory and os.replace."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """Write ``text`` to ``path`` atomically (:func:`twmr_drake.files.write_text`)."""
+    write_text(path, text)
 
 
 def controller_yaml(config: Fuzzy, comment: str = "") -> str:
