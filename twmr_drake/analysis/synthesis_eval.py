@@ -665,7 +665,9 @@ def certify(
     A :class:`~twmr_drake.control.configs.Fuzzy` config goes to
     :func:`twmr_drake.analysis.roa.certificates.certify_fuzzy_config` (any n₁..n₈ and m), a linear
     one to the linear certificates; a registry name (str) to
-    :func:`~twmr_drake.analysis.roa.certificates.certify`.
+    :func:`~twmr_drake.analysis.roa.certificates.certify`, except a synthesized controller's
+    (``registry.SYNTHESIZED_CONTROLLER_NAMES``), whose config (its explicit outputs, not its
+    default gains) goes the config's way.
 
     Returns
     -------
