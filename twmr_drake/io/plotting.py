@@ -82,7 +82,10 @@ def plot_result(result, path=None, *, title=None, profile=None):
     :func:`result_profile`).  With ``path``, the PNG is written and the figure closed.
     """
     profile = profile or result_profile(result)
-    fig, axes = plt.subplots(5, 1, sharex=True, figsize=(7.5, 9.5), layout="constrained")
+    # A fixed layout: the constrained engine costs as much as drawing the five panels, and these
+    # panels' margins do not change (labels from STATE_NAMES, the legend in the bottom margin).
+    fig, axes = plt.subplots(5, 1, sharex=True, figsize=(7.5, 9.5))
+    fig.subplots_adjust(left=0.14, right=0.97, top=0.915, bottom=0.085, hspace=0.12)
     t = result.t
     for i, ax in enumerate(axes[:4]):
         ax.plot(t, result.state[:, i], lw=1.2, color="tab:blue")
@@ -102,11 +105,11 @@ def plot_result(result, path=None, *, title=None, profile=None):
         Line2D([], [], color="tab:green", lw=1.0, label="command u"),
         *_event_handles(result),
     ]
-    fig.legend(handles=handles, loc="outside lower center", ncols=4, fontsize=8)
+    fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.0), ncols=4, fontsize=8)
     status = result.status if result.fell_at is None else f"fell at {result.fell_at:.2f} s"
     s = result.scenario
     text = title or f"{s.name} ({_profile_text(profile)}): {s.description} ({status})"
-    return finish_figure(fig, path, text, 9)
+    return finish_figure(fig, path, text, 9, layout=False)
 
 
 def _gain_unit(j: int) -> str:
@@ -242,19 +245,20 @@ _Y_TICK_INTERVALS = 5
 _TICK_STEPS = (1, 2, 2.5, 5, 10)
 
 
-def finish_figure(fig, path=None, title: str = "", fontsize: int = 10):
+def finish_figure(fig, path=None, title: str = "", fontsize: int = 10, *, layout: bool = True):
     """Title, layout and, with ``path``, the PNG (110 dpi) written and the figure closed.
 
     A long title (a scenario's description) is wrapped to the figure's width instead of being cut.
     A figure made with ``layout="constrained"`` keeps its layout (it makes room for a legend
-    outside the axes); any other is laid out tight.  Returns ``fig``.
+    outside the axes); any other is laid out tight, unless ``layout`` is False (the caller fixed
+    the axes' positions).  Returns ``fig``.
     """
     if title:
         width = max(40, int(fig.get_figwidth() * 110 / fontsize))  # characters that fit
         fig.suptitle("\n".join(textwrap.wrap(title, width)), fontsize=fontsize)
-    if fig.get_layout_engine() is None:
+    if layout and fig.get_layout_engine() is None:
         fig.tight_layout()
-    else:
+    elif layout:
         _fix_y_tick_count(fig)
     if path is not None:
         files.save_figure(fig, path, dpi=110)

@@ -21,6 +21,7 @@ source::
 ``yaml_dump_typed``.
 """
 
+import copy
 import dataclasses
 import types
 import typing
@@ -182,6 +183,20 @@ def _compose(text: str):
     return nodes[0] if nodes else None
 
 
+#: (schema, child_name, check_text, text) whose checks passed, in this process: a worker process
+#: loads the same profile and scenario texts for every run, and the check (a pure-Python walk of
+#: the YAML nodes) costs more than pydrake's typed load itself.  Bounded: cleared when full.
+_CHECKED: set = set()
+_MAX_CHECKED = 256
+#: The typed configs of those texts (loaded without ``defaults``): pydrake's typed load walks the
+#: YAML in pure Python too.  Handed out as copies.
+_LOADED: dict = {}
+
+
+class _Checked(Exception):
+    """Control flow: the text's structural check is already known to pass."""
+
+
 def load_typed(
     schema: type,
     *,
@@ -232,9 +247,12 @@ def load_typed(
         source = "<text>"
     if "\x00" in text:
         raise error(f"cannot load {what} {source}: the text holds NUL bytes: is it YAML?")
-    if check_text is not None:
+    key = (schema, child_name, check_text, text)
+    if check_text is not None and key not in _CHECKED:
         check_text(text, source)
     try:
+        if key in _CHECKED:  # this very text passed these checks before
+            raise _Checked
         node = _compose(text)
         if node is not None and child_name is not None:
             if not isinstance(node, yaml.MappingNode):
@@ -248,17 +266,29 @@ def load_typed(
         if node is None or _is_null(node):
             raise _SchemaError("the document is empty")
         check_schema(schema, node, "")
+        if len(_CHECKED) >= _MAX_CHECKED:
+            _CHECKED.clear()
+        _CHECKED.add(key)
+    except _Checked:
+        pass
     except _SchemaError as err:
         raise error(f"cannot load {what} {source}: {err}") from None
     except yaml.YAMLError as err:
         message = " ".join(str(err).split())
         raise error(f"cannot load {what} {source}: not valid YAML: {message}") from None
     kwargs = {} if child_name is None else {"child_name": child_name}
-    try:
-        config = yaml_load_typed(schema=schema, data=text, defaults=defaults, **kwargs)
-    except _LOAD_ERRORS as err:
-        extra = hint(str(err)) if hint is not None else ""
-        raise error(f"cannot load {what} {source}: {err}{extra}") from None
+    if defaults is None and key in _LOADED:  # a copy: the caller may change what it gets
+        config = copy.deepcopy(_LOADED[key])
+    else:
+        try:
+            config = yaml_load_typed(schema=schema, data=text, defaults=defaults, **kwargs)
+        except _LOAD_ERRORS as err:
+            extra = hint(str(err)) if hint is not None else ""
+            raise error(f"cannot load {what} {source}: {err}{extra}") from None
+        if defaults is None:
+            if len(_LOADED) >= _MAX_CHECKED:
+                _LOADED.clear()
+            _LOADED[key] = copy.deepcopy(config)
     if validate is None:
         return config
     try:

@@ -13,6 +13,7 @@ sense (a non-positive period, a push outside the run, contradictory settings) fa
 """
 
 import dataclasses
+import functools
 import math
 import re
 import types
@@ -548,13 +549,20 @@ def _hint(message: str) -> str:
     )
 
 
+@functools.cache
+def _tag_check(child_name: str | None):
+    """The text check of a scenario under ``child_name``: one function per name, so that
+    load_typed recognises a text it has checked before."""
+    return lambda text, source: _check_tags(text, child_name, source)
+
+
 def _load(child_name: str | None = None, **kwargs) -> Scenario:
     return load_typed(
         Scenario,
         what="scenario",
         error=ScenarioError,
         child_name=child_name,
-        check_text=lambda text, source: _check_tags(text, child_name, source),
+        check_text=_tag_check(child_name),
         hint=_hint,
         **kwargs,
     )
