@@ -68,12 +68,10 @@ def test_bisection_refuses_what_no_force_gives_naming_the_field():
     with pytest.raises(ScenarioError, match=r"push.displacement .*without a push .* 0.2000 m"):
         P.bisect_force(lambda f: 0.2 + f, 0.15, tolerance=tol)
     # the loop recovers up to 5 N (0.1 m) and falls beyond: 0.15 m lies in the jump
-    with pytest.raises(
-        ScenarioError, match=r"jumps from 0.1000 m at (4\.99|5)\S* N to a fall at 5\.00\S* N"
-    ):
+    with pytest.raises(ScenarioError, match=r"jumps from 0.1000 m at 5 N to a fall at 5.00.* N"):
         P.bisect_force(lambda f: 0.02 * f if f <= 5.0 else math.inf, 0.15, tolerance=tol)
     # a response that does not grow with the force runs out of trials
-    with pytest.raises(ScenarioError, match=r"push.displacement .* (within 6 trials|unreachable)"):
+    with pytest.raises(ScenarioError, match=r"push.displacement .* within 6 trials"):
         P.bisect_force(lambda f: 0.1 + 0.1 * math.sin(50 * f), 0.15, tolerance=1e-9, max_trials=6)
     for bad in (-0.1, 0.0, math.nan, math.inf):
         with pytest.raises(ScenarioError, match="push.displacement must be a positive"):

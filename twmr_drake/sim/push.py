@@ -20,9 +20,8 @@ How it is solved (:func:`resolve_push`):
 * each trial clones that context, sets the push's force (``TrajectorySource.UpdateTrajectory``),
   simulates only the window ``[start, start + window]`` and measures the displacement (a fall counts
   as an infinite displacement);
-* :func:`bisect_force` brackets the target from 0 N by growing from 1 N (at most to
-  :data:`MAX_FORCE`), then narrows it by safeguarded regula falsi to within the tolerance
-  :func:`push_tolerance`
+* :func:`bisect_force` brackets the target from 0 N by doubling from 1 N (at most to
+  :data:`MAX_FORCE`), then bisects to within the tolerance :func:`push_tolerance`
   (max(2 mm, 1 % of the target)), in at most :data:`MAX_TRIALS` trials.  A displacement that no
   force in [0, MAX_FORCE] gives within the tolerance raises :class:`ScenarioError` naming
   ``push.displacement``.
@@ -61,7 +60,7 @@ __all__ = [
 #: The solved force's displacement is within max(ABSOLUTE_TOLERANCE, RELATIVE_TOLERANCE · target).
 ABSOLUTE_TOLERANCE = 0.002  # [m]
 RELATIVE_TOLERANCE = 0.01
-#: The bracket grows (2-4 times per trial) from this force [N] ...
+#: The bracket grows by doubling from this force [N] ...
 INITIAL_FORCE = 1.0
 #: ... up to this one [N] (a 0.1 s pulse of 100 N is a 10 N·s blow, far beyond a push by hand).
 MAX_FORCE = 100.0
@@ -105,11 +104,9 @@ def bisect_force(
     """The force F in [0, max_force] with ``|displacement_of(F) − target| <= tolerance``.
 
     ``displacement_of`` is assumed to grow with F (``inf`` for a fall).  The bracket starts at
-    F = 0 and grows from ``initial_force`` (by the secant through the last two trials, 2-4 times
-    the force) until the displacement exceeds the target (or reaches ``max_force``); a safeguarded
-    regula falsi then narrows it (the secant point, or the midpoint after two trials that moved
-    the same end), down to :data:`FORCE_RESOLUTION`.  Every evaluation counts toward
-    ``max_trials``.
+    F = 0 and doubles from ``initial_force`` until the displacement exceeds the target (or reaches
+    ``max_force``); bisection then halves it, down to :data:`FORCE_RESOLUTION`.  Every evaluation
+    counts toward ``max_trials``.
 
     Raises
     ------
@@ -163,28 +160,18 @@ def bisect_force(
             return sol
         if d_hi > target:
             break
+        lo, d_lo = hi, d_hi
         if hi >= max_force:
             raise ScenarioError(
                 f"{where} = {target} m is unreachable: the largest force tried, {max_force:g} N, "
                 f"moves the wheel only {_describe(d_hi)}"
             )
-        # The next trial: the secant through the last two points, 20 % beyond the target (the
-        # displacement grows about linearly with a small impulse), at least doubling the force.
-        grow = 2.0 * hi
-        if d_hi > d_lo:  # at most 4x: a response far from linear is bracketed step by step
-            grow = min(max(grow, hi + 1.2 * (target - d_hi) * (hi - lo) / (d_hi - d_lo)), 4 * hi)
-        lo, d_lo = hi, d_hi
-        hi = min(grow, max_force)
-    stale = 0  # trials in a row that moved the same end of the bracket (then: bisect)
-    last_side = 0
+        hi = min(2.0 * hi, max_force)
     while hi - lo > FORCE_RESOLUTION:
-        mid = _next_force(lo, d_lo, hi, d_hi, target, bisect=stale >= 2)
+        mid = 0.5 * (lo + hi)
         d = evaluate(mid)
         if (sol := done(mid, d)) is not None:
             return sol
-        side = 1 if d > target else -1
-        stale = stale + 1 if side == last_side else 1
-        last_side = side
         if d > target:
             hi, d_hi = mid, d
         else:
@@ -193,17 +180,6 @@ def bisect_force(
         f"{where} = {target} m is unreachable within ±{tolerance} m: the displacement jumps from "
         f"{_describe(d_lo)} at {lo:.6g} N to {_describe(d_hi)} at {hi:.6g} N"
     )
-
-
-def _next_force(lo, d_lo, hi, d_hi, target, *, bisect: bool) -> float:
-    """The next trial inside the bracket [lo, hi]: the secant (regula falsi) point, kept 5 % of the
-    bracket away from its ends; the midpoint when ``bisect`` (one end has stayed put, the way
-    regula falsi stalls) or when the upper displacement is a fall (no secant through inf)."""
-    if bisect or math.isinf(d_hi) or d_hi <= d_lo:
-        return 0.5 * (lo + hi)
-    f = lo + (target - d_lo) * (hi - lo) / (d_hi - d_lo)
-    margin = 0.05 * (hi - lo)
-    return min(max(f, lo + margin), hi - margin)
 
 
 def profile_label(hardware) -> str:
