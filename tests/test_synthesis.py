@@ -139,13 +139,20 @@ def test_synthesize_end_to_end_and_yaml_round_trip(tmp_path, short, capsys):
         assert (tmp_path / name).is_file()
     rows = _rows(tmp_path)
     assert [r["number"] for r in rows] == [0, 1, 2]
-    # the first two trials are the starting points: the vertex rule of k and of the LQR gains
+    # the first three trials are the starting points: the vertex rule of k and of the LQR gains on
+    # the paper's ranges, and of half the LQR gains on the wide ranges
     start = synthesis.starting_points()
-    assert rows[0]["n1"] == pytest.approx(start["flc"]["n1"])
-    assert rows[1]["n1"] == pytest.approx(start["flc_lqr"]["n1"])
+    names = ("flc", "flc_lqr", "flc_lqr_matched")
+    for row, name in zip(rows, names, strict=True):
+        assert row["start"] == name
+        assert [row[f"n{i}"] for i in range(1, 9)] == pytest.approx(
+            [start[name][f"n{i}"] for i in range(1, 9)]
+        )
+        assert summary["baselines"][name] == row["score"]
+        assert summary["baseline_fractions"][name] == row["fraction"]
     best = max(rows, key=lambda r: (r["score"], -r["number"]))
     assert summary["winner_score"] == best["score"] and summary["winner_trial"] == best["number"]
-    assert summary["baselines"]["flc_lqr"] == rows[1]["score"]
+    assert summary["winner_fraction"] == best["fraction"]
     # winner.yaml is a scenario whose controller is the winner, explicit outputs and ranges
     s = load_scenario(tmp_path / "winner.yaml")
     assert isinstance(s.controller, Fuzzy)
@@ -161,15 +168,16 @@ def test_resume_and_determinism(tmp_path, short):
     """The same seed gives the same trials, and a search resumed from its journal continues as the
     uninterrupted one (CMA-ES restores its state from the stored trials)."""
     a, b = tmp_path / "a", tmp_path / "b"
-    assert _run(a, "--budget", "3") == 0
-    assert _run(b, "--budget", "2") == 0
-    assert len(_rows(b)) == 2
-    assert _run(b, "--budget", "3") == 0  # resumed: one more trial
+    assert _run(a, "--budget", "4") == 0
+    assert _run(b, "--budget", "3") == 0
+    assert len(_rows(b)) == 3
+    assert _run(b, "--budget", "4") == 0  # resumed: one more trial, the sampler's first
     strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]  # noqa: E731
     assert strip(_rows(b)) == strip(_rows(a))
-    assert _rows(a)[2]["n1"] != _rows(a)[1]["n1"]  # trial 2 is the sampler's, not a start point
+    starts = [p["n1"] for p in synthesis.starting_points().values()]
+    assert all(r["n1"] not in starts for r in _rows(a)[3:])  # the sampler's, not start points
     # a directory holding other settings is refused
-    assert _run(b, "--budget", "4", "--seed", "1") == 2
+    assert _run(b, "--budget", "5", "--seed", "1") == 2
 
 
 @pytest.mark.parametrize(
@@ -325,8 +333,49 @@ def test_named_synthesized_controller_builds(name):
     assert "twmr-drake synthesize" in text
 
 
+def test_roa_score_orders_by_fraction_then_speed_headroom():
+    """score = fraction − mean(min(1, peak rate / no-load rate) or 1)/(2n): any extra recovered
+    state outweighs any wheel rates; among equal fractions more headroom scores higher."""
+    n, w0 = 8, 4.0
+    ok = np.array([1, 1, 1, 0, 0, 0, 0, 0], bool)
+    at_limit = np.full(n, w0)  # every recovery at the no-load rate: no headroom
+    half = np.full(n, 0.5 * w0)
+    score_at, fraction = synthesis.roa_score(ok, at_limit, w0)
+    assert fraction == 3 / 8
+    assert score_at == pytest.approx(3 / 8 - 1.0 / (2 * n))
+    assert synthesis.roa_score(ok, half, w0)[0] == pytest.approx(3 / 8 - (1.5 + 5) / 8 / (2 * n))
+    one_more = ok.copy()
+    one_more[3] = True
+    assert synthesis.roa_score(one_more, at_limit, w0)[0] > synthesis.roa_score(ok, 0 * half, w0)[0]
+    assert synthesis.roa_score(ok, half, w0)[0] > score_at
+    with pytest.raises(Exception, match="at least one state"):
+        synthesis.roa_score(np.zeros(0, bool), np.zeros(0), w0)
+    with pytest.raises(Exception, match="no_load_rate must be > 0"):
+        synthesis.roa_score(ok, half, 0.0)
+
+
+def test_matched_start_has_the_lqr_gain_at_the_origin_and_wide_ranges():
+    """flc_lqr_matched: the rule base's Jacobian at e = 0 is the LQR law's (finite differences),
+    its ranges are twice the box in x, ẋ, θ and in θ̇ at least 1.5 times the largest |θ̇| the LQR
+    reaches while recovering from the search states (a batch run)."""
+    c = synthesis.starting_configs()["flc_lqr_matched"]
+    rb, h = fuzzy_rule_base(c), 1e-6
+    jac = [(rb.torque(h * np.eye(4)[j]) - rb.torque(-h * np.eye(4)[j])) / (2 * h) for j in range(4)]
+    lqr = np.asarray(synthesis._lqr_gains())
+    np.testing.assert_allclose(jac, -lqr, rtol=1e-6)  # u = −kᵀe with the LQR's k
+    box = np.asarray(synthesis.ROA_BOX_HALF_WIDTHS)
+    np.testing.assert_allclose(c.ranges[:3], 2 * box[:3])
+    motor = synthesis.search_motor()
+    s = synthesis.search_scenario(controller_config("lqr"), profile="envelope")
+    b = BatchLoop(s, motor=motor).simulate(synthesis.roa_states(), record=True)
+    ok = b.outcome == OUTCOMES.index("settled")
+    assert c.ranges[3] >= 1.5 * np.nanmax(np.abs(b.states[:, ok, 3]))
+    for (lo, hi), m_paper, m in zip(synthesis.RANGE_BOUNDS, PAPER_RANGES, c.ranges, strict=True):
+        assert lo <= m_paper <= hi and lo <= m <= hi
+
+
 def test_all16_starting_points_are_the_symmetric_ones():
-    """The 16-output search starts from the same two controllers as the 8-parameter one."""
+    """The 16-output search starts from the same controllers as the 8-parameter one."""
     e = synthesis.roa_states(5, seed=3)
     for name, p8 in synthesis.starting_points("symmetric").items():
         p16 = synthesis.starting_points("all16")[name]
@@ -358,3 +407,15 @@ def test_tracking_time_is_the_start_of_the_final_stretch_in_the_band(x, expected
     t = 0.1 * np.arange(len(x))  # [s]
     got = synthesis.tracking_time(t, x, 1.5)
     assert got == (None if expected is None else pytest.approx(expected))
+
+
+def test_shipped_winner_reproduces_its_training_fraction():
+    """The settled fraction that flc_synth_roa.yaml states (its header, written by the search) is
+    what the shipped numbers give on the default search states and loop."""
+    text = resources.files("twmr_drake.control").joinpath("synthesized", "flc_synth_roa.yaml")
+    header = text.read_text()
+    stated = float(header.split("settled fraction ", 1)[1].split(",", 1)[0])
+    res = synthesis.evaluate(controller_config("flc_synth_roa"), "roa")
+    assert res["fraction"] == pytest.approx(stated, abs=5e-7)
+    lqr = synthesis.evaluate(controller_config("lqr"), "roa")
+    assert res["fraction"] >= lqr["fraction"]  # the search's own set: at least the LQR's

@@ -6,15 +6,20 @@ Table I); searched are the numbers:
 * ``rules="symmetric"`` (default): the output parameters n_1..n_8 under the skew symmetry
   τ_{17−i} = −τ_i (:attr:`~twmr_drake.control.configs.Fuzzy.output_parameters`), each in
   [−:data:`OUTPUT_BOUND`, :data:`OUTPUT_BOUND`] N·m, and the ranges m_1..m_4, log-uniform in
-  [:data:`RANGE_FACTORS`] × the paper's (:data:`~twmr_drake.model.paper.PAPER_RANGES`): 12 numbers;
+  :data:`RANGE_BOUNDS` (which hold the paper's, :data:`~twmr_drake.model.paper.PAPER_RANGES`):
+  12 numbers;
 * ``rules="all16"``: the 16 rule outputs τ_1..τ_16 free (:attr:`Fuzzy.rule_outputs`) and the
   ranges: 20 numbers.
 
-The first two trials are the starting points: the vertex rule (Section IV-B) of the paper's k
-(:data:`~twmr_drake.model.paper.EXPERIMENTAL_GAINS`, the controller ``flc``) and of the LQR gains
-(``flc_lqr``), both with the paper's ranges.  The optimizer is optuna's CMA-ES sampler (seeded
-with ``seed``, started at the ``flc_lqr`` point with the step :data:`SIGMA0`; the ``cmaes``
-package); ``workers`` trials are asked for at a time and evaluated in parallel processes, whole.
+The first three trials are the starting points (:func:`starting_points`): the vertex rule
+(Section IV-B) of the paper's k (:data:`~twmr_drake.model.paper.EXPERIMENTAL_GAINS`, the
+controller ``flc``) and of the LQR gains (``flc_lqr``), both with the paper's ranges, and
+``flc_lqr_matched``: the vertex rule of half the LQR gains on the wide ranges
+:data:`MATCHED_RANGES`, whose gain at e = 0 is the LQR's (the rule base's is twice its vertex
+law's, Fig. 18) and stays within 75 % of it wherever |e_j| ≤ m_j/2, i.e. over the box and along
+the LQR's own recoveries from it.  The optimizer is optuna's CMA-ES sampler (seeded with ``seed``,
+started at the ``flc_lqr_matched`` point with the step :data:`SIGMA0`; the ``cmaes`` package);
+``workers`` trials are asked for at a time and evaluated in parallel processes, whole.
 Every trial is stored in an optuna journal file in the output directory, so a second call with the
 same directory continues to the budget (the trials already run are kept, and CMA-ES restores its
 state from them; the sampler's random state is not stored, so a resumed search may draw other
@@ -35,7 +40,14 @@ Objectives
 ``roa`` (maximize)
     The fraction of :func:`roa_states` (``n_states`` states uniform in the box
     :data:`ROA_BOX_HALF_WIDTHS`, seeded) from which the loop settles within :data:`DURATION`
-    (the batch evaluator's band: 2 cm, 0.01 rad over the final second).
+    (the batch evaluator's band: 2 cm, 0.01 rad over the final second), ties broken by the
+    wheel's speed headroom (:func:`roa_score`): the score is the fraction less at most half a
+    state's worth, so it orders trials by the fraction first and, among equal fractions, favours
+    recoveries that keep the relative wheel rate |ẋ/r − θ̇| further below the motor's no-load
+    rate (the box's outer states fall under every controller tried, so many trials share the top
+    fraction; a recovery that runs the wheel near its no-load speed has no torque left there, and
+    the hardware's drive and rolling friction take some of what the search's loop has:
+    docs/synthesis/).  The fraction itself is kept beside the score (``fraction``).
 ``push`` (maximize)
     The largest impulse [N·s] of a 0.1 s push at t = 1 s (:func:`push_of`), from rest at the
     origin, that the loop recovers from (:func:`recovered`) for both push directions within
@@ -115,7 +127,9 @@ __all__ = [
     "recovered",
     "push_of",
     "push_tolerance",
+    "starting_configs",
     "starting_points",
+    "roa_score",
     "config_from_params",
     "evaluate",
     "synthesize",
@@ -142,10 +156,18 @@ DEFAULT_BUDGET = {"roa": 150, "push": 100, "tracking": 30}
 #: |n_i| (or |τ_i|) ≤ this [N·m]: beyond about three times the 17.85 N·m limit a rule output only
 #: saturates.
 OUTPUT_BOUND = 60.0
-#: The ranges m_j are searched log-uniformly in these multiples of the paper's.
-RANGE_FACTORS = (0.2, 5.0)
+#: The ranges m_j [m, m/s, rad, rad/s] are searched log-uniformly in these bounds: a fifth of the
+#: paper's (PAPER_RANGES) up to several times what a recovery from the box reaches (the LQR's
+#: reach |x| 0.66 m, |ẋ| 0.36 m/s, |θ| 0.40 rad, |θ̇| 3.3 rad/s): beyond m_j the rule base stops
+#: growing in e_j, so the paper's m₄ = 0.2 rad/s (or five times it) caps the damping the rules can
+#: give a falling body.
+RANGE_BOUNDS = ((0.1, 2.5), (0.07, 1.75), (0.1, 2.6), (0.04, 10.0))
+#: The ranges of the ``flc_lqr_matched`` starting point [m, m/s, rad, rad/s]: twice the box's
+#: half-widths in x, ẋ and θ, and in θ̇ about twice the largest |θ̇| of the LQR's recoveries from
+#: the box (tests/test_synthesis.py checks both against the box and a batch run).
+MATCHED_RANGES = (1.0, 0.6, 0.8, 6.0)
 #: CMA-ES's initial step, in the search space normalized to [0, 1] per parameter (optuna): 3.6 N·m
-#: for a rule output, a factor 1.10 for a range.
+#: for a rule output, a factor 1.1–1.18 for a range.
 SIGMA0 = 0.03
 #: The push protocol (:func:`push_of`, :func:`push_tolerance`): the pulse's length and start.
 PUSH_DURATION = 0.1  # [s]
@@ -330,25 +352,63 @@ def _lqr_gains() -> list[float]:
     return design_lqr(TwmrParams()).K.tolist()
 
 
-def starting_points(rules: str = "symmetric") -> dict[str, dict]:
-    """{name: trial parameters}: the vertex rule of the paper's k (``flc``) and of the LQR gains
-    (``flc_lqr``), the paper's ranges."""
+def starting_configs() -> dict[str, Fuzzy]:
+    """{name: ``!Fuzzy``} of the starting points (module docstring): ``flc`` (the paper's k),
+    ``flc_lqr`` (the LQR gains), both on the paper's ranges, and ``flc_lqr_matched`` (half the
+    LQR gains on :data:`MATCHED_RANGES`: the LQR's gain at e = 0)."""
+    half_lqr = [0.5 * k for k in _lqr_gains()]
     out = {}
-    for name, gains in (("flc", list(EXPERIMENTAL_GAINS)), ("flc_lqr", _lqr_gains())):
-        n = output_parameters(gains, PAPER_RANGES)
+    for name, gains, ranges in (
+        ("flc", list(EXPERIMENTAL_GAINS), PAPER_RANGES),
+        ("flc_lqr", _lqr_gains(), PAPER_RANGES),
+        ("flc_lqr_matched", half_lqr, MATCHED_RANGES),
+    ):
+        n = output_parameters(gains, ranges)
+        out[name] = Fuzzy(
+            ranges=[float(m) for m in ranges], output_parameters=[float(v) for v in n]
+        )
+    return out
+
+
+def starting_points(rules: str = "symmetric") -> dict[str, dict]:
+    """{name: trial parameters} of :func:`starting_configs` (``n1``.. or ``tau1``.., ``m1``..)."""
+    _check_choice("rules", rules, RULE_MODES)
+    out = {}
+    for name, config in starting_configs().items():
+        n = config.output_parameters
         values = n if rules == "symmetric" else rule_outputs(n)
         p = dict(zip(_output_names(rules), (float(v) for v in values), strict=True))
-        p.update(dict(zip(_range_names(), (float(v) for v in PAPER_RANGES), strict=True)))
+        p.update(dict(zip(_range_names(), config.ranges, strict=True)))
         out[name] = p
     return out
 
 
 def _suggest(trial, rules: str) -> dict:
     p = {k: trial.suggest_float(k, -OUTPUT_BOUND, OUTPUT_BOUND) for k in _output_names(rules)}
-    lo, hi = RANGE_FACTORS
-    for k, m in zip(_range_names(), PAPER_RANGES, strict=True):
-        p[k] = trial.suggest_float(k, lo * m, hi * m, log=True)
+    for k, (lo, hi) in zip(_range_names(), RANGE_BOUNDS, strict=True):
+        p[k] = trial.suggest_float(k, lo, hi, log=True)
     return p
+
+
+def roa_score(recovered_mask, peak_rate, no_load_rate: float) -> tuple[float, float]:
+    """(score, fraction) of the roa objective (module docstring).
+
+    ``fraction`` is the mean of ``recovered_mask``; ``score`` is ``fraction − tie/(2n)`` with
+    ``tie`` ∈ [0, 1] the mean over the n states of min(1, ``peak_rate``/``no_load_rate``) for a
+    recovered state (its largest relative wheel rate |ẋ/r − θ̇| [rad/s] while upright, over the
+    motor's no-load rate) and 1 for any other: below one state's worth (1/n), so a higher
+    fraction always scores higher, and among equal fractions more speed headroom scores higher.
+    """
+    ok = np.asarray(recovered_mask, dtype=bool)
+    n = ok.size
+    if n == 0:
+        raise SweepConfigError("roa_score needs at least one state")
+    if not (math.isfinite(no_load_rate) and no_load_rate > 0.0):
+        raise SweepConfigError(f"roa_score: no_load_rate must be > 0 rad/s, got {no_load_rate!r}")
+    used = np.nan_to_num(np.asarray(peak_rate, float) / no_load_rate, nan=1.0)
+    tie = float(np.mean(np.where(ok, np.clip(used, 0.0, 1.0), 1.0)))
+    fraction = float(np.mean(ok))
+    return fraction - tie / (2.0 * n), fraction
 
 
 # ------------------------------------------------------------------------------- objectives
@@ -385,7 +445,13 @@ class _Evaluator:
     def roa(self, config) -> dict:
         r = self._batch(search_scenario(config, profile=self.profile), self.states)
         ok = self._recovered(r)
-        return {"score": float(np.mean(ok)), "recovered": int(ok.sum()), "counts": r.counts()}
+        score, fraction = roa_score(ok, r.max_abs_rate, self.motor.no_load_wheel_rate)
+        return {
+            "score": score,
+            "fraction": fraction,
+            "recovered": int(ok.sum()),
+            "counts": r.counts(),
+        }
 
     def push(self, config) -> dict:
         s = search_scenario(config, profile=self.profile, push=push_of(1.0), duration=PUSH_RUN)
@@ -496,6 +562,7 @@ def _trial_rows(study, rules):
                 "number": t.number,
                 "state": t.state.name,
                 "score": t.value,
+                "fraction": t.user_attrs.get("fraction"),
                 "start": t.user_attrs.get("start"),
                 "wall_s": t.user_attrs.get("wall_s"),
                 **{k: t.params.get(k) for k in names},
@@ -597,7 +664,7 @@ def synthesize(
         # x0 and sigma0 are deprecated since optuna 4.9 (removed in 6: pyproject pins < 6)
         warnings.simplefilter("ignore", FutureWarning)
         sampler = optuna.samplers.CmaEsSampler(
-            x0=starting_points(rules)["flc_lqr"],
+            x0=starting_points(rules)["flc_lqr_matched"],
             sigma0=SIGMA0,
             seed=int(seed),
             warn_independent_sampling=False,
@@ -614,8 +681,8 @@ def synthesize(
         for k, v in settings.items():
             study.set_user_attr(k, v)
         study.set_user_attr("settings", settings)
-        for p in starting_points(rules).values():
-            study.enqueue_trial(p)
+        for name, p in starting_points(rules).items():
+            study.enqueue_trial(p, user_attrs={"start": name})
     elif stored != settings:
         differ = ", ".join(k for k in settings if stored.get(k) != settings[k])
         raise OutputError(
@@ -669,9 +736,11 @@ def synthesize(
             bar.set_postfix(best=f"{study.best_value:.4g}")
             if out is not None:
                 _write_history(out, _trial_rows(study, rules))
-        names = ("flc", "flc_lqr", "lqr")
-        scores = evaluate_all([Fuzzy(), Fuzzy(gains=_lqr_gains()), Linear(gains=None)])
+        starts = starting_configs()
+        names = (*starts, "lqr")
+        scores = evaluate_all([*starts.values(), Linear(gains=None)])
         baselines = {n: r["score"] for n, r in zip(names, scores, strict=True)}
+        fractions = {n: r.get("fraction") for n, r in zip(names, scores, strict=True)}
     finally:
         bar.close()
         if executor is not None:
@@ -693,7 +762,10 @@ def synthesize(
         "winner_params": dict(best.params),
         "winner_trial": best.number,
         "winner_score": float(best.value),
+        # roa: the settled fraction behind the score (the score breaks its ties)
+        "winner_fraction": best.user_attrs.get("fraction"),
         "baselines": baselines,
+        "baseline_fractions": fractions,
         "wall_time_s": time.perf_counter() - start,
         "simulation_wall_s": sim,
         "loops": stats["loops"],
@@ -734,17 +806,32 @@ def write_summary(summary: dict, out) -> None:
     _write_atomic(Path(out) / "summary.json", json.dumps(summary, indent=1) + "\n")
 
 
+def _result_line(result: dict) -> str:
+    """The winner's score against the paper's FLC and the LQR on the same objective and states;
+    for roa their settled fractions, beside the winner's score (which breaks the fraction's
+    ties)."""
+    fractions = result.get("baseline_fractions") or {}
+    if result.get("winner_fraction") is not None and fractions.get("lqr") is not None:
+        return (
+            f"roa: settled fraction {result['winner_fraction']:.6g}, score "
+            f"{result['winner_score']:.6g} (trial {result['winner_trial']} of {result['trials']}; "
+            f"settled fractions: paper FLC {fractions['flc']:.6g}, LQR {fractions['lqr']:.6g})"
+        )
+    base = result["baselines"]
+    return (
+        f"{result['objective']} = {result['winner_score']:.6g} (trial {result['winner_trial']} of "
+        f"{result['trials']}; paper FLC {base['flc']:.6g}, LQR {base['lqr']:.6g})"
+    )
+
+
 def write_outputs(result: dict, out, *, command: str = "") -> dict:
     """Write the winner (``winner.yaml``: a scenario, ``controller.yaml``: the ``!Fuzzy`` fields)
     and ``summary.json`` in ``out``; returns the summary."""
     out = Path(out)
     summary = summary_dict(result, command=command)
     comment = (
-        f"Produced by: {command}\n"
-        f"{result['objective']} = {result['winner_score']:.6g} (trial {result['winner_trial']} of "
-        f"{result['trials']}; paper FLC {result['baselines']['flc']:.6g}, LQR "
-        f"{result['baselines']['lqr']:.6g}) under the '{result['profile']}' search profile "
-        "(twmr_drake/analysis/synthesis.py)."
+        f"Produced by: {command}\n{_result_line(result)} under the '{result['profile']}' search "
+        "profile (twmr_drake/analysis/synthesis.py)."
     )
     _write_atomic(out / "controller.yaml", controller_yaml(result["winner"], comment))
     _write_atomic(out / "winner.yaml", winner_scenario_yaml(result))

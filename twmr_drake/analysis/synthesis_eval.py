@@ -68,7 +68,7 @@ from twmr_drake.analysis.batch import (
 )
 from twmr_drake.analysis.compare import task_scenario
 from twmr_drake.analysis.headline import BALANCING_TILT, SATURATED_AT
-from twmr_drake.analysis.pool import process_map
+from twmr_drake.analysis.pool import process_map, spawn_pool
 from twmr_drake.analysis.roa import certificates
 from twmr_drake.analysis.roa.sampled import grid_map, slice_axes
 from twmr_drake.analysis.synthesis import (
@@ -115,6 +115,8 @@ __all__ = [
     "validation_markdown",
     "roa_slices",
     "certify",
+    "certificate_jobs",
+    "submit_certificates",
     "certificate_table",
 ]
 
@@ -750,19 +752,41 @@ def _no_certificate_reason(cert) -> str:
     return text
 
 
+def certificate_jobs(
+    configs, *, torque_limit: float | None = None, include: Sequence[str] = ("flc", "lqr")
+) -> list[tuple]:
+    """The (config, name, torque limit) of each certificate of :func:`certificate_table`, in the
+    table's order: each config, then the registry controllers ``include``, each without and (if
+    ``torque_limit``) with the torque limit [N·m]."""
+    controllers = controller_set(configs, ())
+    limits = [None] + ([torque_limit] if torque_limit is not None else [])
+    pairs = list(controllers.items()) + [(c, c) for c in include]
+    return [(config, name, lim) for name, config in pairs for lim in limits]
+
+
+def submit_certificates(executor, jobs, **options) -> list:
+    """Futures of :func:`certify` of each job of :func:`certificate_jobs` on ``executor`` (a process
+    pool), in the jobs' order.  Submitted in that order too: the searched rule bases come first and
+    their loop without a limit is the costliest (its degree-8 programme on the widest box), so the
+    other certificates run beside it on the other workers."""
+    return [
+        executor.submit(certify, config, name=name, torque_limit=lim, **options)
+        for config, name, lim in jobs
+    ]
+
+
 def certificate_table(
     configs,
     *,
     torque_limit: float | None = None,
     include: Sequence[str] = ("flc", "lqr"),
+    workers: int = 1,
     **options,
 ) -> list[dict]:
-    """:func:`certify` of each config, then of the registry controllers ``include``,
-    each without and (if ``torque_limit``) with the torque limit [N·m]."""
-    controllers = controller_set(configs, ())
-    rows = []
-    limits = [None] + ([torque_limit] if torque_limit is not None else [])
-    for name, config in list(controllers.items()) + [(c, c) for c in include]:
-        for lim in limits:
-            rows.append(certify(config, name=name, torque_limit=lim, **options))
-    return rows
+    """:func:`certify` of each job of :func:`certificate_jobs` (the same rows with any
+    ``workers``: each certificate is one process's deterministic solve)."""
+    jobs = certificate_jobs(configs, torque_limit=torque_limit, include=include)
+    if workers == 1 or len(jobs) < 2:
+        return [certify(c, name=n, torque_limit=lim, **options) for c, n, lim in jobs]
+    with spawn_pool(min(int(workers), len(jobs))) as pool:
+        return [f.result() for f in submit_certificates(pool, jobs, **options)]

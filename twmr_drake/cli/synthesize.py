@@ -26,6 +26,7 @@ import time
 from pathlib import Path
 
 from twmr_drake.analysis import synthesis, synthesis_eval
+from twmr_drake.analysis.pool import spawn_pool
 from twmr_drake.cli import args as cli
 from twmr_drake.control.registry import SYNTHESIZED_CONTROLLER_NAMES, controller_config
 from twmr_drake.io.synthesis_plots import write_validation
@@ -167,24 +168,29 @@ def _validate_and_certify(result: dict, args, out, *, name: str | None = None) -
     validation's files in ``out`` and returns the keys for summary.json."""
     name = name or f"flc_synth_{result['objective']}"
     profiles = tuple(dict.fromkeys(VALIDATION_PROFILES + (result["profile"],)))
-    validation = synthesis_eval.validate(
-        {name: result["winner"]},
-        profiles=profiles,
-        seeds=args.noise_seeds,
-        n_states=args.validation_states,
-        seed=args.states_seed,  # the search's seed, the held-out stream: other states
-        push_trials=args.push_trials,
-        baselines=tuple(args.baselines),
-        workers=args.workers,
-    )
-    wall, cpu = time.perf_counter(), time.process_time()
-    certificates = synthesis_eval.certificate_table(
+    jobs = synthesis_eval.certificate_jobs(
         {name: result["winner"]},
         torque_limit=synthesis.search_motor(result["profile"]).torque_limit,
         include=tuple(b for b in CERTIFIED_BASELINES if b in args.baselines),
-        rel_tol=args.certificate_tol,
     )
-    cost = {"wall_time_s": time.perf_counter() - wall, "cpu_time_s": time.process_time() - cpu}
+    wall = time.perf_counter()
+    # The certificates (serial SOS solves, the searched law's without a limit the longest) run in
+    # their own processes beside the validation's: the two share nothing.
+    with spawn_pool(min(args.workers, len(jobs))) as pool:
+        futures = synthesis_eval.submit_certificates(pool, jobs, rel_tol=args.certificate_tol)
+        validation = synthesis_eval.validate(
+            {name: result["winner"]},
+            profiles=profiles,
+            seeds=args.noise_seeds,
+            n_states=args.validation_states,
+            seed=args.states_seed,  # the search's seed, the held-out stream: other states
+            push_trials=args.push_trials,
+            baselines=tuple(args.baselines),
+            workers=args.workers,
+        )
+        certificates = [f.result() for f in futures]
+    # (the certificates' own solve times are in their rows: solve_time_s)
+    cost = {"wall_time_s": time.perf_counter() - wall}
     files = write_validation(validation, out, certificates=certificates)
     rows = [{k: v for k, v in r.items() if k != "certificate"} for r in certificates]
     for r, c in zip(rows, certificates, strict=True):  # the cost of each, from its record

@@ -116,11 +116,13 @@ def resistance_torques(
     return tau_rm, tau_rw
 
 
-def _solve(params: TwmrParams, angle, slope, rhs_x, rhs_theta):
-    """Solve [[a, b], [b, c]] [ẍ, θ̈]ᵀ = [rhs_x, rhs_theta]ᵀ by Cramer's rule (D = ac − b² > 0)."""
+def _solve(params: TwmrParams, angle, slope, rhs_x, rhs_theta, b=None):
+    """Solve [[a, b], [b, c]] [ẍ, θ̈]ᵀ = [rhs_x, rhs_theta]ᵀ by Cramer's rule (D = ac − b² > 0);
+    ``b`` is b(θ, φ) if the caller has it."""
     a = params.a
     c = params.c
-    b = params.b(angle, slope)
+    if b is None:
+        b = params.b(angle, slope)
     det = a * c - b * b
     return (c * rhs_x - b * rhs_theta) / det, (a * rhs_theta - b * rhs_x) / det
 
@@ -158,19 +160,25 @@ def accelerations(
     )
     sin_phi = math.sin(slope)
     cos_phi = math.cos(slope)
+    sin_theta = scalar.sin(angle)
+    cos_theta = scalar.cos(angle)
+    if slope == 0.0:  # θ + φ is θ: its sine and cosine once each (an array's are the batch's cost)
+        sin_theta_slope, cos_theta_slope = sin_theta, cos_theta
+    else:
+        sin_theta_slope, cos_theta_slope = scalar.sin(angle + slope), scalar.cos(angle + slope)
     rhs_x = (
-        mpl * scalar.sin(angle + slope) * angular_velocity * angular_velocity
+        mpl * sin_theta_slope * angular_velocity * angular_velocity
         - sin_phi * params.total_mass * params.gravity
         + (torque + tau_rm - tau_rw) / params.wheel_radius
         + push_force * cos_phi
     )
     rhs_theta = (
-        mpl * params.gravity * scalar.sin(angle)
+        mpl * params.gravity * sin_theta
         - torque
         - tau_rm
-        + push_force * params.com_distance * scalar.cos(angle)
+        + push_force * params.com_distance * cos_theta
     )
-    return _solve(params, angle, slope, rhs_x, rhs_theta)
+    return _solve(params, angle, slope, rhs_x, rhs_theta, b=params.b_of_cos(cos_theta_slope))
 
 
 def input_gains(params: TwmrParams, angle, slope: float = 0.0):

@@ -127,7 +127,11 @@ class TwmrParams:
 
         Scalar-generic in θ [rad]; φ [rad] is the slope.
         """
-        b = self.pendulum_mass * self.com_distance * scalar.cos(theta + slope)
+        return self.b_of_cos(scalar.cos(theta + slope))
+
+    def b_of_cos(self, cos_theta_slope):
+        """b of (1)–(2) [kg·m] from cos(θ + φ) (:meth:`b`), for a caller that has the cosine."""
+        b = self.pendulum_mass * self.com_distance * cos_theta_slope
         if self.reflected_rotor_inertia:
             b = b - self.reflected_rotor_inertia / self.wheel_radius
         return b
