@@ -11,6 +11,7 @@ import pytest
 
 from twmr_drake.analysis import synthesis, synthesis_eval
 from twmr_drake.analysis.batch import OUTCOMES, BatchLoop, classify_result, regulation_scenario
+from twmr_drake.cli import synthesize as synthesize_cli
 from twmr_drake.cli.app import main
 from twmr_drake.control.configs import Fuzzy
 from twmr_drake.control.registry import (
@@ -205,6 +206,7 @@ def test_synthesize_validates_and_certifies_the_winner(tmp_path, short, monkeypa
     summary.json's rows agree with a recount of its per-state outcomes and with Drake runs."""
     monkeypatch.setattr(synthesis_eval, "REGULATION_DURATION", 3.0)  # [s] short held-out runs
     monkeypatch.setattr(synthesis_eval, "PUSH_RUN", 3.0)
+    monkeypatch.setattr(synthesize_cli, "SLICE_POINTS", 3)
     argv = ["synthesize", "--budget", "2", "--states", "4", "--profile", "torque_limit"]
     argv += ["--validation-states", "3", "--noise-seeds", "2", "--push-trials", "2"]
     argv += ["--baselines", "lqr", "--certificate-tol", "0.2", "--workers", "1", "--json"]
@@ -214,7 +216,14 @@ def test_synthesize_validates_and_certifies_the_winner(tmp_path, short, monkeypa
     v = summary["validation"]
     for name in v["files"] + ["validation.json", "validation.md", "push_recovery.png"]:
         assert (tmp_path / name).is_file()
-    assert v["files"] == ["validation.json", "validation.md", "push_recovery.png", "tracking.png"]
+    assert v["files"] == [
+        "validation.json",
+        "validation.md",
+        "push_recovery.png",
+        "tracking.png",
+        "roa_slices_nominal.png",
+        "roa_slices_torque_limit.png",
+    ]
     assert v["controllers"] == ["flc_synth_roa", "lqr"] and v["synthesized"] == ["flc_synth_roa"]
     assert v["profiles"] == ["nominal", "hardware", "torque_limit"]
     assert v["seeds"] == {"nominal": [0], "hardware": [0, 1], "torque_limit": [0]}
@@ -267,17 +276,42 @@ def test_synthesize_validates_and_certifies_the_winner(tmp_path, short, monkeypa
     assert md.count("| flc_synth_roa |") == 3 + 2 and "Certified regions" in md
 
 
+@pytest.mark.parametrize("profile", ["nominal", "envelope"])
+def test_roa_slices_are_the_batch_outcomes_of_their_loop(profile):
+    """Each slice cell is the outcome of the batch evaluator on its loop from that state: the
+    paper's model with no limit, or the search's loop with its drive envelope."""
+    maps = synthesis_eval.roa_slices({}, profile=profile, n=3, baselines=("lqr",))
+    m = maps["lqr"]
+    assert m.profile == profile
+    X = np.zeros((9, 4))
+    yy, xx = np.meshgrid(m.ys, m.xs, indexing="ij")
+    X[:, m.axes[0]], X[:, m.axes[1]] = xx.ravel(), yy.ravel()
+    lqr = controller_config("lqr")
+    if profile == "nominal":
+        s, motor = regulation_scenario("lqr", duration=synthesis_eval.REGULATION_DURATION), None
+        assert m.torque_limit is None
+    else:
+        s = synthesis.search_scenario(lqr, duration=synthesis_eval.REGULATION_DURATION)
+        motor = synthesis.search_motor(profile)
+        assert m.torque_limit == pytest.approx(motor.torque_limit)
+    expected = BatchLoop(s, motor=motor).simulate(X).outcome
+    np.testing.assert_array_equal(m.outcome.ravel(), expected)
+    with pytest.raises(Exception, match="profile must be nominal or one of"):
+        synthesis_eval.roa_slices({}, profile="hardware", n=3, baselines=("lqr",))
+
+
 def test_controller_option_validates_the_shipped_winner_without_a_search(
     tmp_path, monkeypatch, capsys
 ):
     monkeypatch.setattr(synthesis_eval, "REGULATION_DURATION", 3.0)  # [s] short held-out runs
+    monkeypatch.setattr(synthesize_cli, "SLICE_POINTS", 3)
     calls = []
 
-    def table(configs, **options):  # the degree-8 certificate takes minutes: its inputs only
-        calls.append((configs, options))
+    def submit(pool, jobs, **options):  # the degree-8 certificate takes minutes: its inputs only
+        calls.append((jobs, options))
         return []
 
-    monkeypatch.setattr(synthesis_eval, "certificate_table", table)
+    monkeypatch.setattr(synthesis_eval, "submit_certificates", submit)
     argv = ["synthesize", "--controller", "flc_synth_roa", "--validation-states", "1"]
     argv += ["--noise-seeds", "1", "--push-trials", "2", "--baselines", "lqr,ftpc"]
     assert main(argv + ["--workers", "1", "--json", "--out", str(tmp_path)]) == 0
@@ -289,10 +323,18 @@ def test_controller_option_validates_the_shipped_winner_without_a_search(
     )
     assert summary["validation"]["controllers"] == ["flc_synth_roa", "lqr", "ftpc"]
     assert summary["validation"]["profiles"] == ["nominal", "hardware", "envelope"]
-    ((configs, options),) = calls
-    assert configs == {"flc_synth_roa": controller_config("flc_synth_roa")}
-    assert options["include"] == ("lqr",)  # the certified baselines among those validated
-    assert options["torque_limit"] == synthesis.search_motor("envelope").torque_limit
+    ((jobs, options),) = calls
+    limit = synthesis.search_motor("envelope").torque_limit
+    shipped = controller_config("flc_synth_roa")
+    # the shipped winner and the certified baselines among those validated (lqr), each without
+    # and with the search profile's torque limit
+    assert jobs == [
+        (shipped, "flc_synth_roa", None),
+        (shipped, "flc_synth_roa", limit),
+        ("lqr", "lqr", None),
+        ("lqr", "lqr", limit),
+    ]
+    assert options == {"rel_tol": synthesis_eval.DEFAULT_CERTIFICATE_TOL}
 
 
 def test_unknown_objective_is_an_argument_error(tmp_path):
@@ -419,3 +461,16 @@ def test_shipped_winner_reproduces_its_training_fraction():
     assert res["fraction"] == pytest.approx(stated, abs=5e-7)
     lqr = synthesis.evaluate(controller_config("lqr"), "roa")
     assert res["fraction"] >= lqr["fraction"]  # the search's own set: at least the LQR's
+
+
+def test_certificate_table_in_processes_is_the_serial_one():
+    """Each certificate is one deterministic solve: the table from a process pool equals the
+    serial one, in the jobs' order."""
+    args = dict(torque_limit=synthesis.search_motor().torque_limit, include=("lqr",), rel_tol=0.2)
+    serial = synthesis_eval.certificate_table({}, **args)
+    pooled = synthesis_eval.certificate_table({}, workers=2, **args)
+    assert [(r["controller"], r["torque_limit"]) for r in pooled] == [
+        ("lqr", None),
+        ("lqr", args["torque_limit"]),
+    ]
+    assert [r["rho"] for r in pooled] == [r["rho"] for r in serial]

@@ -29,8 +29,8 @@ k, 2k, the LQR and the FTPC (:data:`BASELINES`, names of :mod:`twmr_drake.contro
   drive's torque limit and its wheel at the speed limit (the headline table's rule,
   ``analysis.headline.SATURATED_AT``) while it still balances.  :func:`validation_sentences` turns
   the table into plain sentences (where the synthesized FLC wins, where it loses, and why).
-* :func:`roa_slices` maps each controller's settled region on a slice of the state space (nominal,
-  batch evaluator).
+* :func:`roa_slices` maps each controller's settled region on a slice of the state space (batch
+  evaluator; the nominal model, or the search's loop with its drive envelope).
 * :func:`certify` asks the SOS machinery (:mod:`twmr_drake.analysis.roa`) for a certified
   region of the continuous loop of a config, with the torque limit where it can, and says why when
   there is none; :func:`certificate_table` puts it beside the paper's FLC and the LQR.
@@ -83,6 +83,8 @@ from twmr_drake.analysis.synthesis import (
     push_tolerance,
     recovered,
     search_hardware,
+    search_motor,
+    search_scenario,
     tracking_time,
 )
 from twmr_drake.analysis.verdicts import is_noisy, profile_config
@@ -125,8 +127,10 @@ __all__ = [
 DEFAULT_STATES = 16
 DEFAULT_SEEDS = 5
 DEFAULT_PUSH_TRIALS = 10
-#: The relative tolerance of the certificates' level bisection (:func:`certify`).
-DEFAULT_CERTIFICATE_TOL = 0.02
+#: The relative tolerance of the certificates' level bisection (:func:`certify`): the certified
+#: level is within 5 % below the largest the programme would certify; each halving of it costs a
+#: full round of a searched rule base's degree-8 programmes (eight pieces).
+DEFAULT_CERTIFICATE_TOL = 0.05
 #: The compared controllers (control/registry.py names), beside the synthesized ones.
 BASELINES = ("flc", "linear_k", "linear_2k", "lqr", "ftpc")
 #: The default profiles: the paper's model and the hardware one (hardware/profiles/).
@@ -629,6 +633,7 @@ def validation_markdown(result: dict) -> str:
 def roa_slices(
     configs,
     *,
+    profile: str = "nominal",
     slice_name: str = "theta_thetadot",
     n: int = 31,
     extent: float = 3.0,
@@ -636,20 +641,45 @@ def roa_slices(
     box=None,
     pool=None,
 ) -> dict:
-    """{controller: RoaMap} of each controller's settled region on one slice (nominal model, batch
-    evaluator, :func:`twmr_drake.analysis.roa.sampled.grid_map`), on a common n × n grid of ±
-    ``extent`` × the held-out box's half-widths."""
+    """{controller: RoaMap} of each controller's settled region on one slice (batch evaluator,
+    :func:`twmr_drake.analysis.roa.sampled.grid_map`), on a common n × n grid of ± ``extent`` ×
+    the held-out box's half-widths: under ``profile`` "nominal" the paper's model with no limit,
+    under a search profile (``synthesis.SEARCH_PROFILES``) the search's loop (its torque limit and
+    drive envelope, :func:`~twmr_drake.analysis.synthesis.search_motor`)."""
+    if profile != "nominal":
+        _check_search_profile(profile)
     controllers = controller_set(configs, baselines)
     lo, hi = held_out_box() if box is None else (np.asarray(b, float) for b in box)
     i, j = slice_axes(slice_name)
     half = extent * 0.5 * (np.asarray(hi) - np.asarray(lo))
     ranges = [(-half[i], half[i]), (-half[j], half[j])]
-    return {
-        name: grid_map(
-            name, slice_name, n=n, ranges=ranges, scenario=_regulation(name, config), pool=pool
+    maps = {}
+    for name, config in controllers.items():
+        if profile == "nominal":
+            scenario, motor = _regulation(name, config), None
+        else:
+            scenario = search_scenario(config, profile=profile, duration=REGULATION_DURATION)
+            motor = search_motor(profile)
+        m = grid_map(
+            name,
+            slice_name,
+            n=n,
+            ranges=ranges,
+            scenario=scenario,
+            pool=pool,
+            motor=motor,
+            duration=scenario.duration,
+            torque_limit=scenario.torque_limit,
         )
-        for name, config in controllers.items()
-    }
+        maps[name] = dataclasses.replace(m, profile=profile)
+    return maps
+
+
+def _check_search_profile(profile: str) -> None:
+    if profile not in SEARCH_PROFILES:
+        raise SweepConfigError(
+            f"profile must be nominal or one of {', '.join(SEARCH_PROFILES)}, got {profile!r}"
+        )
 
 
 # ----------------------------------------------------------------------------------- certificates

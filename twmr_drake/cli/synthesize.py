@@ -14,7 +14,8 @@ the nominal model, the hardware profile (``--noise-seeds`` sensor-noise seeds) a
 loop; :func:`~twmr_drake.analysis.synthesis_eval.certificate_table` certifies the winner's
 continuous loop (SOS) beside the paper's FLC and the LQR, without and with the search profile's
 torque limit.  The files of :func:`twmr_drake.io.synthesis_plots.write_validation` go to DIR
-(``validation.json``, ``validation.md``, ``push_recovery.png``, ``tracking.png``) and summary.json
+(``validation.json``, ``validation.md``, ``push_recovery.png``, ``tracking.png``, and the
+settled-region slices ``roa_slices_nominal.png`` and ``roa_slices_<profile>.png``) and summary.json
 gets the keys ``validation`` (the table's rows, the per-state outcomes, the sentences, the sizes
 and costs) and ``certificate`` (the certificate rows).
 """
@@ -40,6 +41,8 @@ MAX_SEEDS = 100
 MAX_PUSH_TRIALS = 40
 #: The profiles of the held-out validation, then the search's own loop (synthesis.SEARCH_PROFILES).
 VALIDATION_PROFILES = synthesis_eval.PROFILES
+#: Points per axis of the settled-region slices (theta-thetadot, batch evaluator).
+SLICE_POINTS = 31
 #: The baselines certified beside the winner (when validated beside it).
 CERTIFIED_BASELINES = ("flc", "lqr")
 #: Keys of a validate() result copied into summary.json (validation.json has all of it).
@@ -188,10 +191,17 @@ def _validate_and_certify(result: dict, args, out, *, name: str | None = None) -
             baselines=tuple(args.baselines),
             workers=args.workers,
         )
+        # the slices (batch evaluator, this process) while the certificates finish
+        slices = {
+            p: synthesis_eval.roa_slices(
+                {name: result["winner"]}, profile=p, n=SLICE_POINTS, baselines=args.baselines
+            )
+            for p in ("nominal", result["profile"])
+        }
         certificates = [f.result() for f in futures]
     # (the certificates' own solve times are in their rows: solve_time_s)
     cost = {"wall_time_s": time.perf_counter() - wall}
-    files = write_validation(validation, out, certificates=certificates)
+    files = write_validation(validation, out, slices=slices, certificates=certificates)
     rows = [{k: v for k, v in r.items() if k != "certificate"} for r in certificates]
     for r, c in zip(rows, certificates, strict=True):  # the cost of each, from its record
         r["solve_time_s"] = None if c["certificate"] is None else c["certificate"]["solve_time_s"]

@@ -8,8 +8,9 @@
 * ``push_recovery.png`` — per profile, the share of noise seeds that recover from a push of a
   given impulse (a seed recovers every impulse up to its bisected tolerance);
 * ``tracking.png`` — the wheel position along reference (15), first seed, per profile;
-* ``roa_slices.png`` — with ``slices`` (:func:`~twmr_drake.analysis.synthesis_eval.roa_slices`),
-  each controller's settled region on the slice (:func:`twmr_drake.io.roa_plots.plot_comparison`).
+* ``roa_slices_<profile>.png`` — with ``slices`` ({profile: the maps of
+  :func:`~twmr_drake.analysis.synthesis_eval.roa_slices` under it}), each controller's settled
+  region on the slice (:func:`twmr_drake.io.roa_plots.plot_comparison`).
 """
 
 from __future__ import annotations
@@ -152,10 +153,11 @@ def write_validation(result: dict, out_dir, *, slices=None, certificates=None) -
             figures.append(("push_recovery.png", plot_push_recovery(result)))
         if result.get("tracking_curves"):
             figures.append(("tracking.png", plot_tracking(result)))
-        if slices:
-            maps = list(slices.values())
-            title = f"settled regions, {maps[0].slice_name} slice (nominal, batch evaluator)"
-            figures.append(("roa_slices.png", plot_comparison(maps, None, title=title)))
+        for profile, by_controller in (slices or {}).items():
+            maps = list(by_controller.values())
+            what = "the paper's model, no limit" if profile == "nominal" else "the search's loop"
+            title = f"settled regions, {maps[0].slice_name} slice ({profile}: {what}; batch)"
+            figures.append((f"roa_slices_{profile}.png", plot_comparison(maps, None, title=title)))
         for name, fig in figures:
             _write_figure(out / name, fig)
             paths.append(str(out / name))

@@ -252,8 +252,11 @@ def _evaluate(
     pool=None,
     seed: int = 0,
     progress=None,
+    motor=None,
 ):
-    """(outcome codes, fell_at, settling_time, info) for initial states (N, 4).
+    """(outcome codes, fell_at, settling_time, info) for initial states (N, 4); ``motor`` (a
+    :class:`~twmr_drake.hardware.drivetrain.MotorConfig`, batch evaluator only) clips the command
+    into the drive's torque–speed envelope.
 
     ``info`` holds the map fields that describe the run: profile, duration, torque_limit,
     computation_delay, criteria (a dict), method ("batch" or "drake") and wall_time [s].
@@ -273,16 +276,18 @@ def _evaluate(
             torque_limit=torque_limit,
             computation_delay=computation_delay,
         )
-    run = _outcomes(scenario, states, profile, criteria, pool, seed, progress)
+    if motor is not None and profile not in (None, "nominal"):
+        raise ValueError("grid_map: motor applies to the batch evaluator (profile nominal) only")
+    run = _outcomes(scenario, states, profile, criteria, pool, seed, progress, motor)
     codes, fell, settle, info["method"] = run
     info["wall_time"] = time.perf_counter() - start
     return codes, fell, settle, info
 
 
-def _outcomes(s, states, profile, criteria, pool, seed, progress):
+def _outcomes(s, states, profile, criteria, pool, seed, progress, motor=None):
     """(outcome codes, fell_at, settling_time, method) of scenario s from initial states."""
     if profile in (None, "nominal"):
-        r = batch.batch_simulate(s, states, criteria=criteria, pool=pool)
+        r = batch.batch_simulate(s, states, criteria=criteria, pool=pool, motor=motor)
         return r.outcome, r.fell_at, r.settling_time, "batch"
 
     hw = load_profile(profile)
@@ -335,6 +340,8 @@ def grid_map(
         Controller saturation [N·m].
     computation_delay : bool
     criteria : SettleCriteria
+    motor : MotorConfig, optional
+        The drive's torque–speed envelope on the batch evaluator's command (profile nominal).
     scenario : Scenario, optional
         Use this regulation scenario instead of
         :func:`twmr_drake.analysis.batch.regulation_scenario`.
