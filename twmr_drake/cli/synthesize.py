@@ -78,7 +78,8 @@ def register(subparsers) -> None:
         "--objective",
         choices=tuple(synthesis.OBJECTIVES),
         default="roa",
-        help="roa: settled fraction of the search states; push: largest recovered impulse; "
+        help="roa: settled fraction of the search states (ties broken by the wheel's speed "
+        "headroom); push: largest recovered impulse; "
         "tracking: time to reach x_d under reference (15) (Drake runs) (default roa)",
     )
     p.add_argument(
