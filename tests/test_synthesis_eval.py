@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from twmr_drake.analysis import synthesis
+from twmr_drake.analysis import bench, synthesis
 from twmr_drake.analysis import synthesis_eval as se
 from twmr_drake.analysis.batch import OUTCOMES, SETTLED, classify_result, classify_series
 from twmr_drake.analysis.bench import search_throughput
@@ -280,6 +280,9 @@ def test_search_throughput_fields():
     assert r["outcomes_agree"] in (0.0, 0.5, 1.0)
     assert sum(r["batch_outcomes"].values()) == 64
     assert r["torque_limit"] == synthesis.search_scenario(Fuzzy()).torque_limit
+    # the search's own loop on the first tenth of the same states
+    assert r["envelope_samples"] == 64 // bench.ENVELOPE_SHARE
+    assert r["envelope_loops_per_s"] > 0 and 0.0 <= r["envelope_fell_fraction"] <= 1.0
 
 
 def test_bench_search_command_prints_the_fields(capsys):
@@ -288,4 +291,5 @@ def test_bench_search_command_prints_the_fields(capsys):
     out = json.loads(capsys.readouterr().out)["search"]
     assert out["samples"] == 32 and {"loops_per_s", "ratio", "outcomes_agree"} <= set(out)
     assert main(args) == 0
-    assert "ten-second loops/s" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "ten-second loops/s" in printed and "the search's own loop" in printed

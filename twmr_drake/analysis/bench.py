@@ -22,6 +22,7 @@ speeding that model up, set by the C++ parts, the controller and the reference.
 """
 
 import dataclasses
+import math
 import time
 
 import numpy as np
@@ -39,7 +40,7 @@ from pydrake.systems.primitives import (
 
 from twmr_drake.analysis import batch
 from twmr_drake.analysis.experiments import EXPERIMENTS, scenario_for
-from twmr_drake.analysis.synthesis import ROA_BOX_HALF_WIDTHS, search_scenario
+from twmr_drake.analysis.synthesis import ROA_BOX_HALF_WIDTHS, search_motor, search_scenario
 from twmr_drake.control.design import design_lqr
 from twmr_drake.control.registry import controller_config
 from twmr_drake.hardware.system import load_profile
@@ -244,6 +245,8 @@ def run_bench(
 #: loops per wall second, and the ratio to Drake's MonteCarloSimulation measured in the same run.
 SEARCH_TARGET_LOOPS_PER_S = 2000.0
 SEARCH_TARGET_RATIO = 10.0
+#: One in this many of the states is also run in the search's own loop (the drive envelope).
+ENVELOPE_SHARE = 10
 #: The search's controller in the registry (issue 14, the shipped winner of the default search).
 SEARCH_CONTROLLER = "flc_synth_roa"
 
@@ -278,7 +281,11 @@ def search_throughput(
         ``target_loops_per_s``, ``target_ratio``, ``loops_met``, ``ratio_met``, ``outcomes_agree``,
         ``samples``, ``montecarlo_samples``, ``workers``, ``duration``, ``torque_limit``,
         ``batch_wall_s``, ``montecarlo_wall_s``, ``pool_startup_s``, ``batch_outcomes``,
-        ``fell_fraction`` (a fallen loop leaves the batch early, so the rate depends on it).
+        ``fell_fraction`` (a fallen loop leaves the batch early, so the rate depends on it);
+        ``envelope_loops_per_s``, ``envelope_loops_per_cpu_s``, ``envelope_samples``,
+        ``envelope_fell_fraction``: the same on one in :data:`ENVELOPE_SHARE` of the states in the
+        search's own loop (the drive's voltage envelope as well, whose stiff periods are
+        integrated again with short steps), what a search's trial costs.
     """
     if config is None:
         config = controller_config(SEARCH_CONTROLLER)
@@ -289,14 +296,20 @@ def search_throughput(
     lo = -hi
     X = batch.sample_box(samples, lo, hi, np.random.default_rng(seed))
     startup = 0.0
+    # the search's own loop, the drive's voltage envelope too (its stiff periods integrated again
+    # with short steps): a tenth of the states
+    motor = search_motor()
+    X_env = X[: max(1, samples // ENVELOPE_SHARE)]
     if workers > 1:
         t0 = time.perf_counter()
         with batch.BatchPool(workers) as pool:
             pool.warm_up(scenario)
             startup = time.perf_counter() - t0
             fast = pool.simulate(scenario, X)
+            env = pool.simulate(scenario, X_env, motor=motor)
     else:
         fast = batch.batch_simulate(scenario, X)
+        env = batch.batch_simulate(scenario, X_env, motor=motor)
     states, codes, mc_wall, _ = batch._montecarlo(
         scenario, montecarlo_samples, lo, hi, seed, batch.SettleCriteria()
     )
@@ -323,4 +336,8 @@ def search_throughput(
         "pool_startup_s": startup,
         "batch_outcomes": fast.counts(),
         "fell_fraction": float(np.mean(fast.outcome == batch.FELL)),
+        "envelope_loops_per_s": len(X_env) / env.wall_time,
+        "envelope_loops_per_cpu_s": len(X_env) / env.cpu_time if env.cpu_time > 0 else math.inf,
+        "envelope_samples": len(X_env),
+        "envelope_fell_fraction": float(np.mean(env.outcome == batch.FELL)),
     }

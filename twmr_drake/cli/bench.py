@@ -146,4 +146,9 @@ def _search(args) -> int:
         f"ratio {r['ratio']:.0f}x (target >= {r['target_ratio']:.0f}x: {met[r['ratio_met']]}); "
         f"outcomes agree: {r['outcomes_agree']:.0%}"
     )
+    print(
+        f"the search's own loop (drive envelope, {r['envelope_samples']} states): "
+        f"{r['envelope_loops_per_s']:.0f} ten-second loops/s "
+        f"({r['envelope_fell_fraction']:.0%} fell)"
+    )
     return 0
