@@ -78,6 +78,61 @@ def test_bisection_refuses_what_no_force_gives_naming_the_field():
             P.bisect_force(lambda f: f, bad, tolerance=tol)
 
 
+def test_bisection_with_trials_cut_short_makes_the_same_decisions():
+    def whole(force):  # a saturating, monotone response [m]
+        return 0.003 + 0.5 * math.tanh(force / 12.0)
+
+    bounds = []
+
+    def cut(force, bound):  # beyond the bound, only a lower bound of it (a trial cut short)
+        bounds.append(bound)
+        d = whole(force)
+        return d if d <= bound else bound + 0.25 * (d - bound)
+
+    plain = P.bisect_force(whole, 0.15, tolerance=0.002)
+    short = P.bisect_force(cut, 0.15, tolerance=0.002, stop_above=True)
+    assert set(bounds) == {0.152}  # target + tolerance
+    assert (short.force, short.achieved, short.trials) == (
+        plain.force,
+        plain.achieved,
+        plain.trials,
+    )
+    assert [f for f, _ in short.history] == [f for f, _ in plain.history]
+    assert any(d > 0.152 and d != whole(f) for f, d in short.history)  # some were cut short
+
+    # the message that quotes a displacement beyond the bound asks for the whole window
+    def jump(force, bound):
+        d = 0.02 * force if force <= 5.0 else 0.9
+        return d if d <= bound or bound == math.inf else bound + 1e-6
+
+    with pytest.raises(ScenarioError, match=r"jumps from 0.1000 m at 5 N to 0.9000 m at 5.00"):
+        P.bisect_force(jump, 0.15, tolerance=0.002, stop_above=True)
+
+
+def test_trials_cut_short_resolve_the_same_push_as_whole_windows(monkeypatch):
+    s = dataclasses.replace(builtin_scenario("fig8"), duration=19.0)
+    records = []
+    make_simulator = P.make_simulator
+
+    def recording(*args, **kwargs):
+        sim, fell = make_simulator(*args, **kwargs)
+        records.append(fell)
+        return sim, fell
+
+    monkeypatch.setattr(P, "make_simulator", recording)
+    short = make_closed_loop(s).scenario.push
+    assert any("stopped" in fell for fell in records)  # some trials were cut short
+    real = P.bisect_force
+
+    def whole_windows(displacement_of, target, **kwargs):
+        kwargs.pop("stop_above")
+        return real(lambda force: displacement_of(force, math.inf), target, **kwargs)
+
+    monkeypatch.setattr(P, "bisect_force", whole_windows)
+    whole = make_closed_loop(s).scenario.push
+    assert short == whole and short.resolved.trials >= 4
+
+
 # ------------------------------------------------------------------------------ in the loop
 @pytest.fixture(scope="module")
 def fig8_nominal():

@@ -44,7 +44,10 @@ plant's state at ``t_k``, or the pre-update value of a sampled estimator) and it
 ``x_{r,n}(t_k)``, and stores ``x_{r,n}(t_{k+1})`` together with ``v_r(t_{k+1})``.
 
 The output port is a state output port (``DeclareStateOutputPort``), so the only Python callback
-is the periodic update (one per ``T_s``).
+is the periodic update (one per ``T_s``).  For T == float that callback is a closure with what it
+needs bound as locals (:meth:`_ReferenceSystem._make_float_update`): the same steps (4) / (15) on
+the same floats, without the scalar-type plumbing (``tests/test_controller_fast_paths.py`` compares
+it with the AutoDiffXd system bit for bit).
 
 Floating point: the sum of 1600 increments ``v_r T_s`` of Fig. 3 is ``1.5 − 5·10⁻¹⁴`` m in double
 precision, not 1.5, and (4) read literally would then never switch to ``x_d``.  The comparisons
@@ -363,8 +366,10 @@ def _vector(T, values):
 class _ReferenceSystem:
     """What the two reference LeafSystems share: state, update timing, velocity table and output.
 
-    Mixed into ``LeafSystem_[T]``; the subclass's ``_update`` computes x(t_{k+1}) by its equation
-    ((4) or (15)) from :meth:`_sample` and :meth:`_velocities` and hands it to :meth:`_store`.
+    Mixed into ``LeafSystem_[T]``; the subclass's ``_next_position(context, x, v_now)`` is its
+    equation ((4) or (15)): x(t_{k+1}) from the stored x(t_k) and v_r(t_k).  The periodic update
+    (:meth:`_update`, or for T == float the closure of :meth:`_make_float_update`) reads the sample
+    (:meth:`_sample`, :meth:`_velocities`), applies it and stores the result (:meth:`_store`).
     """
 
     def _declare_reference(self, T, owner, params, pendulum_reference, stop_at_setpoint):
@@ -381,7 +386,8 @@ class _ReferenceSystem:
         ]
         initial = [0.0, float(reference_velocity(0.0, self.params)), self.pendulum_reference, 0.0]
         self._state_index = self.DeclareDiscreteState(BasicVector_[T](np.array(initial)))
-        self.DeclarePeriodicDiscreteUpdateEvent(self.params.period, 0.0, self._update)
+        update = self._make_float_update() if T is float else self._update
+        self.DeclarePeriodicDiscreteUpdateEvent(self.params.period, 0.0, update)
         self.reference_port = self.DeclareStateOutputPort("reference", self._state_index)
 
     def _copy_from(self, other, converter):
@@ -402,21 +408,50 @@ class _ReferenceSystem:
         """(v_r(t_k), v_r(t_{k+1})) of (3) [m/s]: table lookups for floats, (3) itself otherwise."""
         if self._T is float:
             table = self._velocity_table  # 0 for good after its end
-            return tuple(table[i] if i < len(table) else 0.0 for i in (k, k + 1))
+            n = len(table)
+            return (table[k] if k < n else 0.0), (table[k + 1] if k + 1 < n else 0.0)
         p = self.params
         return reference_velocity(k * p.period, p), reference_velocity((k + 1) * p.period, p)
 
+    def _held_velocity(self, x_next, v_next):
+        """v_r(t_{k+1}) as stored: 0 once x(t_{k+1}) has reached x_d with ``stop_at_setpoint``."""
+        if not self.stop_at_setpoint:
+            return v_next
+        reached = x_next >= self.params.setpoint - SETPOINT_TOLERANCE
+        return scalar.where(reached, 0.0 * x_next, 0.0 * x_next + v_next)
+
     def _store(self, context, discrete_state, x_next, v_next):
-        """Store [x(t_{k+1}), v_r(t_{k+1}), θ_r, 0] (v_r = 0 from x_d on: ``stop_at_setpoint``)."""
-        p = self.params
-        if self.stop_at_setpoint:
-            v_next = scalar.where(
-                x_next >= p.setpoint - SETPOINT_TOLERANCE, 0.0 * x_next, 0.0 * x_next + v_next
-            )
+        """Store [x(t_{k+1}), v_r(t_{k+1}), θ_r, 0] (v_r: :meth:`_held_velocity`)."""
         r = context.get_discrete_state(self._state_index)
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(
-            _vector(self._T, [x_next, v_next, r.GetAtIndex(2), r.GetAtIndex(3)])
+            _vector(
+                self._T,
+                [x_next, self._held_velocity(x_next, v_next), r.GetAtIndex(2), r.GetAtIndex(3)],
+            )
         )
+
+    def _update(self, context, discrete_state):
+        k, x = self._sample(context)
+        v_now, v_next = self._velocities(k)
+        self._store(context, discrete_state, self._next_position(context, x, v_now), v_next)
+
+    def _make_float_update(self):
+        """The periodic update for T == float: :meth:`_update`'s steps with what they need bound
+        as locals.  Drake hands the update the group's present value ([x(t_k), v_r(t_k), θ_r, 0],
+        copied from the context), so it is read and written in place: θ_r and 0 stay."""
+        period = self.params.period
+        index = self._state_index
+        velocities, next_position = self._velocities, self._next_position
+        held_velocity = self._held_velocity
+
+        def update(context, discrete_state):
+            held = discrete_state.get_mutable_value(index)
+            v_now, v_next = velocities(round(context.get_time() / period))
+            x_next = next_position(context, held.item(0), v_now)
+            held[0] = x_next
+            held[1] = held_velocity(x_next, v_next)
+
+        return update
 
 
 @TemplateSystem.define("ReferenceTrajectory_")
@@ -456,12 +491,8 @@ def ReferenceTrajectory_(T):
         def _construct_copy(self, other, converter=None):
             self._copy_from(other, converter)
 
-        def _update(self, context, discrete_state):
-            k, x_r = self._sample(context)
-            v_now, v_next = self._velocities(k)
-            self._store(
-                context, discrete_state, reference_position_step(x_r, v_now, self.params), v_next
-            )
+        def _next_position(self, context, x_r, v_now):
+            return reference_position_step(x_r, v_now, self.params)
 
     return Impl
 
@@ -502,16 +533,9 @@ def ModifiedReferenceTrajectory_(T):
         def _construct_copy(self, other, converter=None):
             self._copy_from(other, converter)
 
-        def _update(self, context, discrete_state):
+        def _next_position(self, context, x_rn, v_now):
             x1 = self.position_port.Eval(context)[0]
-            k, x_rn = self._sample(context)
-            v_now, v_next = self._velocities(k)
-            self._store(
-                context,
-                discrete_state,
-                modified_reference_position_step(x_rn, x1, v_now, self.params),
-                v_next,
-            )
+            return modified_reference_position_step(x_rn, x1, v_now, self.params)
 
     return Impl
 

@@ -7,6 +7,7 @@ with :class:`~twmr_drake.errors.SimulationError` naming the budget)."""
 
 import math
 import time
+from collections.abc import Callable
 
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
@@ -76,10 +77,13 @@ def make_simulator(
     *,
     max_steps_per_second: float = MAX_STEPS_PER_SECOND,
     max_wall_time: float = MAX_WALL_TIME,
+    stop: Callable | None = None,
 ) -> tuple[Simulator, dict]:
     """A Simulator of a built loop (:class:`~twmr_drake.sim.diagram.ClosedLoop`), on ``context``
     if given (else a new one), integrating as :func:`configure_integrator` says, and the dict in
     which its monitor records ``"t"`` [s] when it stops the run at ``loop.rules.fallen(θ)``.
+    ``stop(context) -> bool``, given, also ends the run (cleanly, at the end of an integrator step,
+    after the loggers' samples at that time) when it returns True; ``"stopped"`` records the time.
 
     The monitor also enforces the budgets: more than ``MAX_STEPS_BASE + max_steps_per_second * t``
     steps at simulated time t [s], or more than ``max_wall_time`` [s] of wall-clock time since the
@@ -99,6 +103,9 @@ def make_simulator(
         if fallen(xc.GetAtIndex(2)):
             fell["t"] = context.get_time()
             return EventStatus.ReachedTermination(loop.plant, "fell")
+        if stop is not None and stop(context):
+            fell["stopped"] = context.get_time()
+            return EventStatus.ReachedTermination(loop.plant, "stopped")
         steps[0] += 1
         elapsed = context.get_time() - t0
         if steps[0] > MAX_STEPS_BASE + max_steps_per_second * elapsed:

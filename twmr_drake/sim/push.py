@@ -19,7 +19,9 @@ How it is solved (:func:`resolve_push`):
   interval before the push (nothing before the push depends on its force, and no event falls there);
 * each trial clones that context, sets the push's force (``TrajectorySource.UpdateTrajectory``),
   simulates only the window ``[start, start + window]`` and measures the displacement (a fall counts
-  as an infinite displacement);
+  as an infinite displacement).  A trial stops as soon as the samples logged so far travel farther
+  than target + tolerance: the bisection then only needs to know that the force is too strong, and
+  the rest of the window could only make the displacement larger;
 * :func:`bisect_force` brackets the target from 0 N by doubling from 1 N (at most to
   :data:`MAX_FORCE`), then bisects to within the tolerance :func:`push_tolerance`
   (max(2 mm, 1 % of the target)), in at most :data:`MAX_TRIALS` trials.  A displacement that no
@@ -100,6 +102,7 @@ def bisect_force(
     max_force: float = MAX_FORCE,
     max_trials: int = MAX_TRIALS,
     where: str = _FIELD,
+    stop_above: bool = False,
 ) -> ForceSolution:
     """The force F in [0, max_force] with ``|displacement_of(F) − target| <= tolerance``.
 
@@ -107,6 +110,12 @@ def bisect_force(
     F = 0 and doubles from ``initial_force`` until the displacement exceeds the target (or reaches
     ``max_force``); bisection then halves it, down to :data:`FORCE_RESOLUTION`.  Every evaluation
     counts toward ``max_trials``.
+
+    With ``stop_above`` it is called as ``displacement_of(F, target + tolerance)`` and may return,
+    for a force that moves the wheel farther than that bound, any lower bound of the displacement
+    above it (a trial cut short): every decision depends only on which side of the bound it lies.
+    The one message that quotes such a displacement asks for the whole one,
+    ``displacement_of(F, inf)``, outside the trial count.
 
     Raises
     ------
@@ -125,6 +134,7 @@ def bisect_force(
             f"need 0 < initial_force <= max_force, got {initial_force!r}, {max_force!r}"
         )
     history: list[tuple[float, float]] = []
+    bound = target + tolerance
 
     def evaluate(force: float) -> float:
         if len(history) >= max_trials:
@@ -134,7 +144,7 @@ def bisect_force(
                 f"{tolerance} m; last bracket from {lo[0]:.4g} N); the displacement may not grow "
                 "with the force"
             )
-        d = float(displacement_of(force))
+        d = float(displacement_of(force, bound) if stop_above else displacement_of(force))
         if math.isnan(d):
             raise ScenarioError(f"{where}: the displacement at {force} N is not a number")
         history.append((force, d))
@@ -176,6 +186,8 @@ def bisect_force(
             hi, d_hi = mid, d
         else:
             lo, d_lo = mid, d
+    if stop_above and d_hi > bound:  # the trial may have been cut short: the whole window
+        d_hi = float(displacement_of(hi, math.inf))
     raise ScenarioError(
         f"{where} = {target} m is unreachable within ±{tolerance} m: the displacement jumps from "
         f"{_describe(d_lo)} at {lo:.6g} N to {_describe(d_hi)} at {hi:.6g} N"
@@ -266,21 +278,38 @@ def resolve_push(
     window = min(p.window, trial.duration - p.start)
     end = p.start + window + 0.5 * period
 
-    def displacement_of(force: float) -> float:
+    def logged_displacement(context) -> float:
+        log = loop.state_log.FindLog(context)
+        return push_displacement(log.sample_times(), log.data()[0], start=p.start, window=window)
+
+    def displacement_of(force: float, bound: float) -> float:
         source.UpdateTrajectory(
             push_trajectory(
                 dataclasses.replace(trial, push=dataclasses.replace(trial.push, force=force))
             )
         )
-        sim, fell = make_simulator(loop, context=root.Clone())
+        context = root.Clone()
+        x = loop.plant_context(context).get_continuous_state_vector()
+        x_start = []  # x at the first step end from the push start on: the cheap test's origin
+        # The cheap test on the state, with a margin for x(start)'s interpolation between samples,
+        # only decides when to evaluate the metric on the samples logged so far: that decides.
+        near = bound - push_tolerance(bound)
+
+        def beyond(context) -> bool:
+            if context.get_time() < p.start:
+                return False
+            if not x_start:
+                x_start.append(x.GetAtIndex(0))
+            return abs(x.GetAtIndex(0) - x_start[0]) > near and logged_displacement(context) > bound
+
+        sim, fell = make_simulator(loop, context=context, stop=beyond)
         sim.Initialize(InitializeParams(suppress_initialization_events=branched))
         sim.AdvanceTo(end)
         if "t" in fell:
             return math.inf
-        log = loop.state_log.FindLog(sim.get_context())
-        return push_displacement(log.sample_times(), log.data()[0], start=p.start, window=window)
+        return logged_displacement(sim.get_context())
 
-    sol = bisect_force(displacement_of, target, tolerance=tol)
+    sol = bisect_force(displacement_of, target, tolerance=tol, stop_above=True)
     resolved = PushResolution(
         displacement=target,
         achieved=sol.achieved,
