@@ -309,8 +309,9 @@ def _adc_code(
     c = voltage * full_scale / reference_voltage
     if quantize:
         c = float(math.floor(c))
-    if clip:
-        c = min(max(c, 0.0), float(full_scale - 1))
+    if clip:  # min(max(c, 0), full_scale − 1), written out (the same float for every c)
+        top = float(full_scale - 1)
+        c = 0.0 if c < 0.0 else (top if c > top else c)
     return c
 
 
@@ -389,8 +390,11 @@ class AnalogChannel:
         sigma = float(noise_density) * math.sqrt(bandwidth) if noise else 0.0
         self.sigma = sigma  # stationary std of the sampled noise [sensor unit]
         self.innovation = sigma * math.sqrt(1.0 - self.phi * self.phi)
+        self._hold = 1.0 - self.phi  # the filter's weight on u_{k−1}
         # The ADC's figures, read once (code() and value() run at every sample).
-        self._adc_args = (adc.full_scale, float(adc.reference_voltage), bool(adc.quantize))
+        self._full_scale = adc.full_scale
+        self._reference_voltage = float(adc.reference_voltage)
+        self._quantize = bool(adc.quantize)
         self._clip = bool(adc.clip)
 
     def reading(self, u, u_prev, y_prev, w_prev, eps, first: bool):
@@ -399,26 +403,36 @@ class AnalogChannel:
         All in the sensor's unit (g or °/s); ``u_prev``, ``y_prev``, ``w_prev`` are the previous
         sample's, ``eps`` this sample's standard normal, ``first`` true on the first sample.
         """
-        if not self.lowpass or first:
+        if first or not self.lowpass:
             y = u  # no filter, or the filter at rest on the first sample
         else:
-            y = self.phi * y_prev + (1.0 - self.phi) * u_prev + self.gamma * (u - u_prev)
-        if self.sigma:
-            w = (self.sigma * eps) if first else (self.phi * w_prev + self.innovation * eps)
-        else:
+            y = self.phi * y_prev + self._hold * u_prev + self.gamma * (u - u_prev)
+        if not self.sigma:
             w = 0.0
+        elif first:
+            w = self.sigma * eps
+        else:
+            w = self.phi * w_prev + self.innovation * eps
         value = y + w + self.bias
-        if self.saturate:
-            value = min(max(value, -self.range), self.range)
+        if self.saturate:  # min(max(value, −range), range), written out
+            top = self.range
+            value = -top if value < -top else (top if value > top else value)
         return value, y, w
 
     def code(self, value) -> float:
         """The ADC code of a reading [sensor unit] (:func:`adc_code` of V₀ + S·value)."""
-        return _adc_code(self.zero_voltage + self.sensitivity * value, *self._adc_args, self._clip)
+        return _adc_code(
+            self.zero_voltage + self.sensitivity * value,
+            self._full_scale,
+            self._reference_voltage,
+            self._quantize,
+            self._clip,
+        )
 
     def value(self, code) -> float:
         """The reading [sensor unit] the firmware reconstructs from a code (:func:`adc_voltage`)."""
-        return (_adc_voltage(code, *self._adc_args) - self.zero_voltage) / self.sensitivity
+        volts = _adc_voltage(code, self._full_scale, self._reference_voltage, self._quantize)
+        return (volts - self.zero_voltage) / self.sensitivity
 
 
 # ----------------------------------------------------------------------------- the sensor suite
@@ -510,6 +524,9 @@ class SensorSuite:
         #: (ẍ, θ̈) of the last sample (when computed), reused by the drive train.
         self.last_accelerations = None
         self._counts_per_rad = encoder.counts_per_wheel_turn / (2.0 * math.pi)
+        # The switches sample_kinematic reads at every sample, read once.
+        self._ideal = bool(imu.accelerometer.ideal)
+        self._quantize = bool(encoder.quantize)
 
     def accelerations(self, state, torque: float, push: float = 0.0) -> tuple[float, float]:
         """(ẍ [m/s²], θ̈ [rad/s²]) of the plant: :func:`dynamics.accelerations` with its own laws."""
@@ -521,50 +538,37 @@ class SensorSuite:
 
     def sample(self, k: int, state, torque: float, push: float, memory) -> tuple[list, list]:
         """(raw readings [4], next memory [10]) at sample k, for the plant state and its inputs."""
-        if self.imu.accelerometer.ideal:
+        if self._ideal:
             return self.sample_kinematic(k, state, 0.0, 0.0, memory)
-        xdd, tdd = self.last_accelerations = self.accelerations(state, torque, push)
+        xdd, tdd = self.last_accelerations = self._accelerations(
+            state[1], state[2], state[3], torque, push
+        )
         return self.sample_kinematic(k, state, xdd, tdd, memory)
 
     def sample_kinematic(
         self, k: int, state, acceleration: float, angular_acceleration: float, memory
     ) -> tuple[list, list]:
         """(raw readings, next memory) for a state [x, ẋ, θ, θ̇] and given ẍ [m/s²], θ̈ [rad/s²]."""
-        x, th, w = state[0], state[2], state[3]
+        x, _, th, w = state
         p = self.params
-        g = p.gravity
-        if self.imu.accelerometer.ideal:
+        if self._ideal:
+            g = p.gravity
             f_fwd, f_up = -g * math.sin(th), g * math.cos(th)
         else:
             f_fwd, f_up = specific_force(
                 p, self.imu.height, th, w, acceleration, angular_acceleration, self.slope
             )
         c = (x / p.wheel_radius - th) * self._counts_per_rad
-        counts = float(math.floor(c)) if self.encoder.quantize else c
+        counts = float(math.floor(c)) if self._quantize else c
         first = memory[0] < 0.5
-        eps = self.noise.normal(k)
+        eps_f, eps_u, eps_g = self.noise.normal(k)
         ch_f, ch_u, ch_g = self.channels
-        v_f, y_f, w_f = ch_f.reading(
-            f_fwd * ch_f.scale, memory[1], memory[4], memory[7], eps[0], first
-        )
-        v_u, y_u, w_u = ch_u.reading(
-            f_up * ch_u.scale, memory[2], memory[5], memory[8], eps[1], first
-        )
-        v_g, y_g, w_g = ch_g.reading(w * ch_g.scale, memory[3], memory[6], memory[9], eps[2], first)
+        u_f, u_u, u_g = f_fwd * ch_f.scale, f_up * ch_u.scale, w * ch_g.scale
+        v_f, y_f, w_f = ch_f.reading(u_f, memory[1], memory[4], memory[7], eps_f, first)
+        v_u, y_u, w_u = ch_u.reading(u_u, memory[2], memory[5], memory[8], eps_u, first)
+        v_g, y_g, w_g = ch_g.reading(u_g, memory[3], memory[6], memory[9], eps_g, first)
         raw = [counts, ch_f.code(v_f), ch_u.code(v_u), ch_g.code(v_g)]
-        new = [
-            1.0,
-            f_fwd * ch_f.scale,
-            f_up * ch_u.scale,
-            w * ch_g.scale,
-            y_f,
-            y_u,
-            y_g,
-            w_f,
-            w_u,
-            w_g,
-        ]
-        return raw, new
+        return raw, [1.0, u_f, u_u, u_g, y_f, y_u, y_g, w_f, w_u, w_g]
 
     def step(self, k, values) -> list:
         """The :class:`SampledSystem` step: [state (4), torque, push, memory] → [raw, memory]."""
