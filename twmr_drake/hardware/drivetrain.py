@@ -736,7 +736,7 @@ class DrivetrainLogic:
         J = self.inertia
         varying = callable(torque)
         if varying:
-            drive, f0 = torque, self.friction
+            drive, f0 = torque, self._fast_friction  # self.friction without the method call
 
             def f(w):
                 return f0(w) - drive(w)
@@ -746,7 +746,7 @@ class DrivetrainLogic:
             acc = torque / J
             return angle + rate * duration + 0.5 * acc * duration * duration, rate + acc * duration
         else:
-            f = self.friction
+            f = self._fast_friction
         n = self.voltage_substeps if varying else self.substeps
         h = duration / n
         for _ in range(n):
@@ -796,7 +796,8 @@ class DrivetrainLogic:
             alpha = self.free_acceleration_from(th, plant_acceleration[0], plant_acceleration[1])
         else:
             alpha = self.free_acceleration(state, push)
-        dry = self.dry_friction(psid_w) if self.sampled_friction else 0.0
+        # dry_friction(ψ̇_w) held over the period (its float branch: ψ̇_w is a float)
+        dry = self._fast_dry(psid_w) if self.sampled_friction and self._has_dry else 0.0
         frozen = [alpha, 0.0, 0.0, 0.0, 0.0]
         if memory[0] < 0.5:
             # First sample: current settled at the first command, rotor moving with the wheel.

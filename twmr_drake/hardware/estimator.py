@@ -251,6 +251,10 @@ def kalman_prior_covariance(F, H, Q, R, *, tol: float = 1e-15, max_iter: int = 2
 
 
 # ----------------------------------------------------------------------------- the estimator
+#: The Kalman filter's memory entries (b̂, P₁₁, P₁₂, P₂₂) of an estimator without it.
+_NO_KALMAN = (0.0, 0.0, 0.0, 0.0)
+
+
 class StateEstimator:
     """The estimator as a pure-Python sampled model (float); module docstring for the equations.
 
@@ -315,6 +319,10 @@ class StateEstimator:
         self.second_order = config.velocity_difference == "second_order"
         self.from_truth = config.initialization == "true_state"
         self.compensation = config.compensation
+        # The compensation as switches (update() runs at every sample).
+        self._compensate = self.compensation != "none"
+        self._encoder_compensation = self.compensation == "encoder"
+        self._model_compensation = self.compensation == "commanded_torque"
         if self.compensation == "commanded_torque":
             # (1)–(2) without resistances, replayed as straight-line float code.
             self._model_accelerations = scalar.compile_float(
@@ -400,17 +408,17 @@ class StateEstimator:
             if self.kalman:
                 predicted -= T * bias
             xdd = tdd = 0.0
-            if self.compensation == "encoder":
+            if self._encoder_compensation:
                 xdd, tdd = memory[6], memory[7]
                 ba = self.acceleration_blend
                 xdd_raw = r * ((psidot - psidot_prev) + (omega - omega_prev)) / T
                 tdd_raw = (omega - omega_prev) / T
                 xdd = ba * xdd + (1.0 - ba) * xdd_raw
                 tdd = ba * tdd + (1.0 - ba) * tdd_raw
-            elif self.compensation == "commanded_torque":
+            elif self._model_compensation:
                 rate = omega - bias if self.kalman else omega
                 xdd, tdd = self._model_accelerations(predicted, rate, float(command))
-            if self.compensation != "none":
+            if self._compensate:
                 h = self.imu.height
                 th_phi = predicted + self.slope
                 f_fwd -= xdd * math.cos(th_phi) + h * tdd
@@ -427,7 +435,7 @@ class StateEstimator:
         prev_psi = memory[3] if n > 0.5 else psi
         new = [min(n + 1.0, 3.0), theta, omega, psi, prev_psi, psidot, xdd, tdd]
         if not self.kalman:
-            new += [0.0, 0.0, 0.0, 0.0]
+            new += _NO_KALMAN
         elif self.time_varying:
             new += [bias, p11, p12, p22]
         else:  # the constant steady-state posterior (P is not propagated)
