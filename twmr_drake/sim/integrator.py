@@ -92,36 +92,39 @@ def make_simulator(
     """
     sim = Simulator(loop.diagram) if context is None else Simulator(loop.diagram, context)
     configure_integrator(sim, integrator_accuracy(loop.hardware, accuracy), loop.rules.period)
-    xc = loop.plant_context(sim.get_mutable_context()).get_continuous_state_vector()
+    # The monitor runs after every integrator step: what it reads is bound here once.
+    theta = loop.plant_context(sim.get_mutable_context()).get_continuous_state_vector().GetAtIndex
     fallen = loop.rules.fallen
     fell = {}
     t0 = sim.get_context().get_time()
-    steps = [0]
+    steps = 0
     deadline = time.perf_counter() + float(max_wall_time)
+    carry_on = EventStatus.DidNothing()
 
     def monitor(context):
-        if fallen(xc.GetAtIndex(2)):
+        nonlocal steps
+        if fallen(theta(2)):
             fell["t"] = context.get_time()
             return EventStatus.ReachedTermination(loop.plant, "fell")
         if stop is not None and stop(context):
             fell["stopped"] = context.get_time()
             return EventStatus.ReachedTermination(loop.plant, "stopped")
-        steps[0] += 1
+        steps += 1
         elapsed = context.get_time() - t0
-        if steps[0] > MAX_STEPS_BASE + max_steps_per_second * elapsed:
+        if steps > MAX_STEPS_BASE + max_steps_per_second * elapsed:
             fell["budget"] = (
-                f"the integrator took {steps[0]} steps in {elapsed:.6g} simulated s, more than "
+                f"the integrator took {steps} steps in {elapsed:.6g} simulated s, more than "
                 f"the budget of {MAX_STEPS_BASE} + {max_steps_per_second:g} per simulated s "
                 "(the loop is stiff or diverging: check the initial state, gains and period)"
             )
             return EventStatus.Failed(loop.plant, "step budget exceeded")
-        if steps[0] % 64 == 0 and time.perf_counter() > deadline:
+        if steps % 64 == 0 and time.perf_counter() > deadline:
             fell["budget"] = (
                 f"the run exceeded its wall-clock budget of {max_wall_time:g} s at simulated "
                 f"t = {context.get_time():.6g} s"
             )
             return EventStatus.Failed(loop.plant, "wall-clock budget exceeded")
-        return EventStatus.DidNothing()
+        return carry_on
 
     sim.set_monitor(monitor)
     return sim, fell
