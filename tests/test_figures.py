@@ -103,6 +103,43 @@ def test_plot_result_writes_and_closes(tmp_path, tilt):
     assert path.stat().st_size > 10_000 and not plt.get_fignums()
 
 
+def _content(fig):
+    """What a result figure shows: per axes its limits, labels and lines' data, patches' extents;
+    the legend's labels and the title."""
+    fig.canvas.draw()
+    axes = [
+        (
+            ax.get_xlim(),
+            ax.get_ylim(),
+            ax.get_ylabel(),
+            ax.get_xlabel(),
+            [(ln.get_linestyle(), ln.get_color(), ln.get_xydata().tolist()) for ln in ax.lines],
+            [p.get_extents().bounds for p in ax.patches],
+        )
+        for ax in fig.axes
+    ]
+    return axes, _legend_labels(fig), fig.get_suptitle()
+
+
+def test_a_written_figure_shows_only_its_own_run(tmp_path, tilt):
+    # The figure of written runs is redrawn run after run: nothing of the run before may remain
+    # (a fall line, a push, data limits, legend entries).
+    pushed = simulate(
+        dataclasses.replace(
+            builtin_scenario("fig8"),
+            duration=3.0,
+            push=dataclasses.replace(builtin_scenario("fig8").push, start=1.0),
+            initial_state=[0.0, 0.0, 0.4, 0.0],
+        )
+    )
+    assert pushed.fell_at is not None  # a push and a fall, then a run with neither
+    for result in (pushed, tilt, pushed):
+        written = plot_result(result, tmp_path / "run.png")
+        assert _content(written) == _content(plot_result(result))
+        plt.close("all")
+    assert not plt.get_fignums()
+
+
 def test_equivalent_gains_label_both_axes_with_units():
     arrays, _ = equivalent_gain_study(builtin_scenario("fig18"))
     fig = plot_equivalent_gains(arrays, profile="hardware")

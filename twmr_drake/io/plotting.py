@@ -6,10 +6,12 @@ names and units are :data:`~twmr_drake.model.plant.STATE_NAMES` and
 constrained layout), so they cover no data.
 """
 
+import functools
 import textwrap
 
 import matplotlib.pyplot as plt  # the backend is the user's (the command line selects Agg)
 import numpy as np
+from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import AutoLocator, MaxNLocator
 
@@ -79,25 +81,46 @@ def plot_result(result, path=None, *, title=None, profile=None):
     """Five stacked panels (x, ẋ, θ, θ̇, u) with the references, the push (shaded), a fall (red).
 
     The paper's layout (Figs. 7–17).  ``profile``: the model profile named in the title (default
-    :func:`result_profile`).  With ``path``, the PNG is written and the figure closed.
+    :func:`result_profile`).  With ``path``, the PNG is written and the figure closed (it is then
+    the process's one :class:`_ResultFigure`, redrawn for the next run written); without, a new
+    pyplot figure is returned.
     """
-    profile = profile or result_profile(result)
+    if path is not None:
+        return _written_figure().write(result, path, title=title, profile=profile)
+    fig, axes = plt.subplots(5, 1, sharex=True, figsize=_RESULT_SIZE)
+    _layout_result_axes(fig, axes)
+    _draw_result(fig, axes, result, title=title, profile=profile)
+    return finish_figure(fig, None, layout=False)
+
+
+#: plot_result's figure size [in].
+_RESULT_SIZE = (7.5, 9.5)
+
+
+def _layout_result_axes(fig, axes) -> None:
+    """plot_result's fixed layout, labels and grids (what does not depend on the run)."""
     # A fixed layout: the constrained engine costs as much as drawing the five panels, and these
     # panels' margins do not change (labels from STATE_NAMES, the legend in the bottom margin).
-    fig, axes = plt.subplots(5, 1, sharex=True, figsize=(7.5, 9.5))
     fig.subplots_adjust(left=0.14, right=0.97, top=0.915, bottom=0.085, hspace=0.12)
+    for i, ax in enumerate(axes[:4]):
+        ax.set_ylabel(state_label(i))
+        ax.grid(alpha=0.3)
+    axes[4].set_ylabel(TORQUE_LABEL)
+    axes[4].set_xlabel(TIME_LABEL)
+    axes[4].grid(alpha=0.3)
+
+
+def _draw_result(fig, axes, result, *, title=None, profile=None) -> None:
+    """The run's lines, events, legend and title on axes laid out by :func:`_layout_result_axes`
+    (and holding nothing of another run)."""
+    profile = profile or result_profile(result)
     t = result.t
     for i, ax in enumerate(axes[:4]):
         ax.plot(t, result.state[:, i], lw=1.2, color="tab:blue")
         if i < 3:
             ax.plot(t, result.reference[:, i], "k--", lw=0.9)
-        ax.set_ylabel(state_label(i))
         _mark_events(ax, result)
-        ax.grid(alpha=0.3)
     axes[4].step(t, result.torque, where="post", lw=1.0, color="tab:green")
-    axes[4].set_ylabel(TORQUE_LABEL)
-    axes[4].set_xlabel(TIME_LABEL)
-    axes[4].grid(alpha=0.3)
     _mark_events(axes[4], result)
     handles = [
         Line2D([], [], color="tab:blue", lw=1.2, label="simulated"),
@@ -109,7 +132,42 @@ def plot_result(result, path=None, *, title=None, profile=None):
     status = result.status if result.fell_at is None else f"fell at {result.fell_at:.2f} s"
     s = result.scenario
     text = title or f"{s.name} ({_profile_text(profile)}): {s.description} ({status})"
-    return finish_figure(fig, path, text, 9, layout=False)
+    _set_title(fig, text, 9)
+
+
+class _ResultFigure:
+    """plot_result's figure for runs written to files, built once per process and redrawn.
+
+    Building the five axes, their ticks and the text layouts costs about as much as drawing them;
+    a process that writes run after run (``reproduce``'s workers) keeps one figure (a plain
+    ``Figure``, outside pyplot: nothing stays open) whose axes keep their layout, labels and grids,
+    and replaces the lines, events, legend and title of each run.
+    """
+
+    def __init__(self):
+        self.fig = Figure(figsize=_RESULT_SIZE)
+        self.axes = self.fig.subplots(5, 1, sharex=True)
+        _layout_result_axes(self.fig, self.axes)
+
+    def write(self, result, path, *, title=None, profile=None):
+        for ax in self.axes:
+            for artist in [*ax.lines, *ax.patches]:
+                artist.remove()
+        for legend in list(self.fig.legends):
+            legend.remove()
+        _draw_result(self.fig, self.axes, result, title=title, profile=profile)
+        for ax in self.axes:  # the data limits of this run's artists only
+            ax.relim()
+            ax.autoscale_view()
+        png = {"pil_kwargs": {"compress_level": 3}} if str(path).endswith(".png") else {}
+        # (zlib level 3 instead of PIL's 6: the same pixels in 40 % less time, 10 % more bytes)
+        files.save_figure(self.fig, path, dpi=_DPI, **png)
+        return self.fig
+
+
+@functools.cache
+def _written_figure() -> _ResultFigure:
+    return _ResultFigure()
 
 
 def _gain_unit(j: int) -> str:
@@ -254,13 +312,22 @@ def finish_figure(fig, path=None, title: str = "", fontsize: int = 10, *, layout
     the axes' positions).  Returns ``fig``.
     """
     if title:
-        width = max(40, int(fig.get_figwidth() * 110 / fontsize))  # characters that fit
-        fig.suptitle("\n".join(textwrap.wrap(title, width)), fontsize=fontsize)
+        _set_title(fig, title, fontsize)
     if layout and fig.get_layout_engine() is None:
         fig.tight_layout()
     elif layout:
         _fix_y_tick_count(fig)
     if path is not None:
-        files.save_figure(fig, path, dpi=110)
+        files.save_figure(fig, path, dpi=_DPI)
         plt.close(fig)
     return fig
+
+
+#: The resolution of the written figures [dots per inch].
+_DPI = 110
+
+
+def _set_title(fig, title: str, fontsize: int) -> None:
+    """The figure's title, wrapped to its width instead of being cut."""
+    width = max(40, int(fig.get_figwidth() * _DPI / fontsize))  # characters that fit
+    fig.suptitle("\n".join(textwrap.wrap(title, width)), fontsize=fontsize)
