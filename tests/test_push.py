@@ -108,6 +108,13 @@ def test_bisection_with_trials_cut_short_makes_the_same_decisions():
     with pytest.raises(ScenarioError, match=r"jumps from 0.1000 m at 5 N to 0.9000 m at 5.00"):
         P.bisect_force(jump, 0.15, tolerance=0.002, stop_above=True)
 
+    # and so does the one that quotes the displacement without a push (here a fall)
+    def falls(force, bound):
+        return math.inf if bound == math.inf else bound + 1e-6
+
+    with pytest.raises(ScenarioError, match=r"without a push the wheel already moves a fall"):
+        P.bisect_force(falls, 0.15, tolerance=0.002, stop_above=True)
+
 
 def test_trials_cut_short_resolve_the_same_push_as_whole_windows(monkeypatch):
     s = dataclasses.replace(builtin_scenario("fig8"), duration=19.0)

@@ -114,8 +114,8 @@ def bisect_force(
     With ``stop_above`` it is called as ``displacement_of(F, target + tolerance)`` and may return,
     for a force that moves the wheel farther than that bound, any lower bound of the displacement
     above it (a trial cut short): every decision depends only on which side of the bound it lies.
-    The one message that quotes such a displacement asks for the whole one,
-    ``displacement_of(F, inf)``, outside the trial count.
+    The messages that quote such a displacement ask for the whole one, ``displacement_of(F, inf)``,
+    outside the trial count.
 
     Raises
     ------
@@ -150,6 +150,11 @@ def bisect_force(
         history.append((force, d))
         return d
 
+    def whole(force: float, d: float) -> float:
+        """The displacement of the whole window, for a message quoting a trial's (it may have
+        been cut short beyond the bound)."""
+        return float(displacement_of(force, math.inf)) if stop_above and d > bound else d
+
     def done(force: float, d: float) -> ForceSolution | None:
         if abs(d - target) <= tolerance:
             return ForceSolution(force, d, len(history), history)
@@ -159,6 +164,7 @@ def bisect_force(
     if (sol := done(lo, d_lo)) is not None:
         return sol
     if d_lo > target:
+        d_lo = whole(0.0, d_lo)
         raise ScenarioError(
             f"{where} = {target} m is unreachable: without a push the wheel already moves "
             f"{_describe(d_lo)} in the window"
@@ -186,8 +192,7 @@ def bisect_force(
             hi, d_hi = mid, d
         else:
             lo, d_lo = mid, d
-    if stop_above and d_hi > bound:  # the trial may have been cut short: the whole window
-        d_hi = float(displacement_of(hi, math.inf))
+    d_hi = whole(hi, d_hi)
     raise ScenarioError(
         f"{where} = {target} m is unreachable within ±{tolerance} m: the displacement jumps from "
         f"{_describe(d_lo)} at {lo:.6g} N to {_describe(d_hi)} at {hi:.6g} N"
