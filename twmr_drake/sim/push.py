@@ -300,12 +300,12 @@ def resolve_push(
         # only decides when to evaluate the metric on the samples logged so far: that decides.
         near = bound - push_tolerance(bound)
 
-        def beyond(context) -> bool:
-            if context.get_time() < p.start:
+        def beyond(now) -> bool:
+            if now.get_time() < p.start:
                 return False
             if not x_start:
                 x_start.append(x.GetAtIndex(0))
-            return abs(x.GetAtIndex(0) - x_start[0]) > near and logged_displacement(context) > bound
+            return abs(x.GetAtIndex(0) - x_start[0]) > near and logged_displacement(now) > bound
 
         sim, fell = make_simulator(loop, context=context, stop=beyond)
         sim.Initialize(InitializeParams(suppress_initialization_events=branched))
