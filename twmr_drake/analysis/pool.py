@@ -8,6 +8,9 @@ order, so deterministic tasks give the same results whatever the number of worke
 """
 
 import multiprocessing
+import os
+import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor
 from contextlib import contextmanager
@@ -16,14 +19,36 @@ __all__ = ["MAX_WORKERS", "spawn_pool", "process_pool", "process_map"]
 
 #: The most worker processes any command or analysis starts (each imports pydrake: ~150 MB).
 MAX_WORKERS = 32
+#: How often a worker checks that the process that started it is still there [s].
+PARENT_POLL = 1.0
+
+
+def _exit_with_parent(parent: int) -> None:
+    """Worker initializer: a daemon thread ends the worker once its parent is gone.  A parent
+    killed outright (SIGKILL, or SIGTERM to it alone) would otherwise leave its workers running
+    their queued tasks (an SOS certificate: minutes) with nobody to take the results.  A task
+    that holds the GIL in C++ (one solver call) ends first."""
+
+    def watch():
+        while True:
+            time.sleep(PARENT_POLL)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="twmr-parent-watch", daemon=True).start()
 
 
 def spawn_pool(workers: int) -> ProcessPoolExecutor:
     """A ``ProcessPoolExecutor`` of ``workers`` processes started with ``spawn`` (caller shuts
-    it)."""
+    it), each ending itself once this process is gone (:func:`_exit_with_parent`)."""
     if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= MAX_WORKERS:
         raise ValueError(f"workers must be an integer in [1, {MAX_WORKERS}], got {workers!r}")
-    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+    return ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=_exit_with_parent,
+        initargs=(os.getpid(),),
+    )
 
 
 @contextmanager
