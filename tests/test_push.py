@@ -256,3 +256,34 @@ def test_force_push_is_untouched_and_the_trajectory_is_the_diagrams():
     assert out is s and calls == []
     assert P.profile_label(None) == "nominal" and P.profile_label("hardware") == "hardware"
     assert P.profile_label(object()) == "custom"
+
+
+@pytest.mark.parametrize("profile", ["nominal", "hardware"])
+def test_the_full_run_continues_the_solvers_run_bit_for_bit(profile):
+    s = dataclasses.replace(builtin_scenario("fig8"), duration=17.0)
+    loop = make_closed_loop(s, hardware=profile, seed=2)
+    paused, period = loop.paused, s.controller_period
+    # paused one sample before the push start (15 s, a sample instant): the trials branch from
+    # half a period later
+    assert paused is not None and paused.time == pytest.approx(s.push.start - period)
+    assert not paused.fell and loop.scenario.push.force > 0
+    resumed = simulate(loop.scenario, closed_loop=loop)
+    assert loop.paused is None  # continued once
+    # a loop built afresh from the resolved scenario (a plain force push) runs from t = 0
+    fresh_loop = make_closed_loop(loop.scenario, hardware=profile, seed=2)
+    assert fresh_loop.paused is None
+    fresh = simulate(loop.scenario, closed_loop=fresh_loop)
+    for key, value in resumed.arrays().items():
+        np.testing.assert_array_equal(value, fresh.arrays()[key], err_msg=key)
+    for key, value in resumed.extras.get("hardware", {}).items():
+        np.testing.assert_array_equal(value, fresh.extras["hardware"][key], err_msg=key)
+    assert resumed.metrics == fresh.metrics and resumed.wall_time > 0
+
+
+def test_a_run_at_another_accuracy_does_not_continue_the_solvers_run():
+    s = dataclasses.replace(builtin_scenario("fig8"), duration=17.0)
+    loop = make_closed_loop(s)
+    tight = simulate(loop.scenario, closed_loop=loop, accuracy=1e-8)
+    assert loop.paused is None
+    fresh = simulate(loop.scenario, accuracy=1e-8)
+    np.testing.assert_array_equal(tight.state, fresh.state)

@@ -3,6 +3,8 @@
 import pytest
 
 from twmr_drake.analysis import verdicts as V
+from twmr_drake.analysis.experiments import scenario_for
+from twmr_drake.sim.diagram import make_closed_loop
 
 
 @pytest.mark.parametrize(
@@ -73,3 +75,17 @@ def test_profile_overlay_switches_one_effect_off():
     config = V.profile_config("hardware", (("gearbox.backlash", False),))
     assert config.gearbox.backlash is False
     assert V.profile_config("hardware").gearbox.backlash is True
+
+
+def test_a_tolerance_run_given_its_default_runs_force_is_the_run_that_solves_it():
+    # the default run's solve (reproduce's FullRun: make_closed_loop under the profile's name)
+    force = make_closed_loop(scenario_for("fig8", "nominal"), hardware="nominal").scenario.push
+    tight = V.default_accuracy("nominal") / V.TIGHTER
+    task = V.RunTask("fig8", "nominal", 0, tight, role="tolerance")
+    solving = V.run_metrics(task)
+    given = V.run_metrics(
+        V.RunTask("fig8", "nominal", 0, tight, role="tolerance", force=force.force)
+    )
+    for r in (solving, given):
+        r.pop("wall_time_s")
+    assert given == solving and force.force > 0

@@ -20,6 +20,7 @@ the profile, never a Drake object.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import functools
 import time
 from dataclasses import dataclass
@@ -74,7 +75,12 @@ class RunTask:
     (dotted path, value) pairs, merged over it) at sensor-noise ``seed`` and integrator
     ``accuracy`` (None: the profile's).  ``role`` says what the run is for ("seed", "tolerance",
     "ablation"), ``label`` names the ablation; with ``headline`` the run also keeps what the
-    headline table observes of it (``reproduce`` runs a headline run that is this run once)."""
+    headline table observes of it (``reproduce`` runs a headline run that is this run once).
+    ``force`` [N], given, is the force of the scenario's displacement push as another run of the
+    same experiment, profile, overlay and seed solved it: the push is not solved again.  The
+    solver's trials run at the profile's accuracy whatever the run's (``make_closed_loop``), so a
+    tolerance run's solve would repeat its default run's exactly; ``reproduce`` passes that
+    force."""
 
     name: str
     profile: str
@@ -84,6 +90,7 @@ class RunTask:
     role: str = "seed"
     label: str = ""
     headline: bool = False
+    force: float | None = None
 
 
 @functools.cache
@@ -226,6 +233,9 @@ def run_metrics(task: RunTask, observe=None) -> dict:
         )
     else:
         scenario = copy.deepcopy(_scenario(task.name, task.profile))
+        if task.force is not None and has_displacement_push(scenario):
+            push = dataclasses.replace(scenario.push, force=float(task.force), displacement=None)
+            scenario = dataclasses.replace(scenario, push=push)
         try:
             result = simulate(scenario, hardware=config, seed=task.seed, accuracy=task.accuracy)
         except ScenarioError as exc:

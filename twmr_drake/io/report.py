@@ -512,6 +512,14 @@ def _seeded(name: str, profile: str, seed: int | None) -> Scenario | None:
     return dataclasses.replace(scenario_for(name, profile), seed=int(seed))
 
 
+def _solves_push(name: str, profile: str) -> bool:
+    """Whether the experiment's runs solve a push from its displacement (its default run's
+    FullRun then gives its tolerance run the force)."""
+    if name == "fig18" or EXPERIMENTS[name].evaluate is not None:
+        return False
+    return has_displacement_push(scenario_for(name, profile))
+
+
 def run_task(task) -> dict:
     """One task of :func:`reproduce`, in whatever process runs it: plain data in, plain data out."""
     if isinstance(task, FullRun):
@@ -576,6 +584,8 @@ def _cost(task) -> float:
     else:
         duration, push = _shape(task.name)
     per = _PER_SIM_S["nominal" if task.profile == "nominal" else "hardware"]
+    if isinstance(task, RunTask) and task.force is not None:
+        push = False  # solved by another run
     cost = duration * per * (1.7 if push else 1.0)
     if isinstance(task, FullRun):
         cost += _FILES[0] if task.mcap else _FILES[1]
@@ -762,6 +772,7 @@ def reproduce(
     observed = set(shared.values())
 
     full, verdict_runs, extra, modes_for = [], {}, [], {}
+    tolerance_of, tolerance_after = {}, {}  # (name, profile) → its tolerance run; FullRun → one
     for profile in profiles:
         sub = out if len(profiles) == 1 else out / profile
         for name in names:
@@ -779,8 +790,19 @@ def reproduce(
                 ]
             verdict_runs[(name, profile)] = mine
             extra += mine[1:]
-            tight = default_accuracy(profile) / TIGHTER
-            extra.append(RunTask(name, profile, seeds_of[name][0], tight, role="tolerance"))
+            tight = RunTask(
+                name,
+                profile,
+                seeds_of[name][0],
+                default_accuracy(profile) / TIGHTER,
+                role="tolerance",
+            )
+            if _solves_push(name, profile):
+                # Its push is the default run's: the tolerance run starts once that one solved it.
+                tolerance_after[task] = tight
+            else:
+                tolerance_of[(name, profile)] = tight
+                extra.append(tight)
             if profile != "nominal" and experiment_duration(name):
                 gains, _ = linearization_gains(scenario_for(name, profile))
                 if gains is not None:
@@ -804,19 +826,25 @@ def reproduce(
     verdict_results: dict = {}
 
     def then(task, result):
+        new = []
+        if task in tolerance_after:  # the default run solved the push: its force, not solved again
+            force = (result.get("push") or {}).get("force")
+            tight = dataclasses.replace(tolerance_after[task], force=force)
+            tolerance_of[(task.name, task.profile)] = tight
+            new.append(tight)
         key = waiting_on.get(task)
         if key is None:
-            return []
+            return new
         verdict_results[task] = result
         pending[key].discard(task)
         name, profile = key
         if pending[key] or not ablations or profile == "nominal":
-            return []
+            return new
         runs = verdict_runs[key]
         passes = sum(bool(verdict_results[t]["agrees"]) for t in runs)
         if agrees(passes, len(runs)):
-            return []
-        return ablation_tasks([name], profile, seed_of=lambda n: seeds_of[n][0])
+            return new
+        return new + ablation_tasks([name], profile, seed_of=lambda n: seeds_of[n][0])
 
     head_shared = []  # (HeadlineRun, the experiment task it is)
     for (task, c), n in shared.items():
@@ -846,15 +874,7 @@ def reproduce(
         if e["name"] == "fig18":
             continue
         key = (e["name"], e["profile"])
-        tol = results[
-            RunTask(
-                e["name"],
-                e["profile"],
-                seeds_of[e["name"]][0],
-                default_accuracy(e["profile"]) / TIGHTER,
-                role="tolerance",
-            )
-        ]
+        tol = results[tolerance_of[key]]
         own = _own_run(e, seeds_of[e["name"]][0])
         default_runs[key] = own
         seed_runs = [results[t] for t in verdict_runs[key][1:]]

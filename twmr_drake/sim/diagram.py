@@ -13,6 +13,7 @@ The measurement and actuator stages are pass-throughs in the nominal model; the 
 like the figure above.
 """
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -51,7 +52,7 @@ from twmr_drake.scenarios import (
     check_seed,
     validate_scenario,
 )
-from twmr_drake.sim.push import resolve_push
+from twmr_drake.sim.push import solve_push
 
 __all__ = [
     "ClosedLoop",
@@ -82,6 +83,9 @@ class ClosedLoop:
     hardware: object = None  # the HardwareConfig in effect
     seed: int = 0  # sensor-noise seed
     extras: dict = field(default_factory=dict)  # hardware-model systems and logs, by name
+    # The push solver's run of this loop from t = 0, paused before the push (sim.push.PausedRun):
+    # sim.runner.simulate continues it once instead of simulating [0, pause] again.
+    paused: object = None
 
     @property
     def feedforward_torque(self) -> float:
@@ -170,8 +174,10 @@ def make_closed_loop(
 
     scenario = validate_scenario(scenario)
     if scenario.push is not None and scenario.push.displacement is not None:
-        # A push given by its effect: its force is solved first, under this profile and seed.
-        scenario = resolve_push(
+        # A push given by its effect: its force is solved first, under this profile and seed, on
+        # this very diagram (built with a placeholder force); the loop it returns is that diagram
+        # with the solved push, and its run from t = 0 paused before the push.
+        solution = solve_push(
             scenario,
             lambda s: make_closed_loop(
                 s, hardware=hardware, seed=seed, compiled_plant=compiled_plant
@@ -180,6 +186,15 @@ def make_closed_loop(
             profile=hardware,
             seed=scenario.seed if seed is None else check_seed(seed),
         )
+        if solution.paused is not None:
+            loop = solution.loop
+            return dataclasses.replace(
+                loop,
+                scenario=solution.scenario,
+                rules=loop_rules(solution.scenario, loop.controller),
+                paused=solution.paused,
+            )
+        scenario = solution.scenario
     if hardware is None:
         hardware = load_profile("nominal")
     elif isinstance(hardware, str):

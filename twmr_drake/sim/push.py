@@ -15,8 +15,13 @@ instants: the same metric every run with a push reports (``push_displacement``).
 
 How it is solved (:func:`resolve_push`):
 
-* one closed loop is built with a placeholder force and simulated once to the middle of the sample
-  interval before the push (nothing before the push depends on its force, and no event falls there);
+* one closed loop is built with a placeholder force and its run from t = 0 is advanced to the
+  sample instant t_{k−1} = t_k − T, t_k the last sample instant at or before the push start (nothing
+  before the push depends on its force);
+* a copy of that run's context is advanced half a period, to the middle of [t_{k−1}, t_k], where no
+  event falls: the trials' branch point (a fresh simulator's first step there is the half period
+  the run itself would take unless its error control had just shrunk the step; its initialization
+  logs the sample t_{k−1} again, which the trials' measure drops);
 * each trial clones that context, sets the push's force (``TrajectorySource.UpdateTrajectory``),
   simulates only the window ``[start, start + window]`` and measures the displacement (a fall counts
   as an infinite displacement).  A trial stops as soon as the samples logged so far travel farther
@@ -29,20 +34,27 @@ How it is solved (:func:`resolve_push`):
   ``push.displacement``.
 
 The trials use the integrator settings of :func:`twmr_drake.sim.runner.simulate` (the profile's
-accuracy); the full run afterwards starts its integrator afresh, so its ``push_displacement``
-matches the solver's to the integrator's accuracy, far inside the tolerance (tested).
+accuracy).  The full run is the run paused at t_{k−1}, its push set to the solved force, continued
+(:func:`solve_push` hands it over; ``make_closed_loop`` and ``simulate`` continue it): a Drake
+``Simulator`` that stops at a sample instant and goes on takes the very steps of one that never
+stopped (steps end at every sample instant anyway), so the full run is bit for bit the run from
+t = 0 that a loop built afresh from the resolved scenario gives (tested), without simulating
+[0, t_{k−1}] twice.  Its ``push_displacement`` matches the solver's to the integrator's accuracy,
+far inside the tolerance (tested).
 """
 
 import dataclasses
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import numpy as np
 from pydrake.systems.analysis import InitializeParams
 
 from twmr_drake.errors import ScenarioError
 from twmr_drake.scenarios import PushResolution, Scenario
-from twmr_drake.sim.integrator import make_simulator
+from twmr_drake.sim.integrator import integrator_accuracy, make_simulator
 from twmr_drake.sim.metrics import push_displacement
 
 __all__ = [
@@ -56,6 +68,9 @@ __all__ = [
     "push_tolerance",
     "bisect_force",
     "profile_label",
+    "PausedRun",
+    "PushSolution",
+    "solve_push",
     "resolve_push",
 ]
 
@@ -212,6 +227,37 @@ def _sample_midpoint_before(start: float, period: float) -> float:
     return (math.floor(start / period + 1e-9) - 0.5) * period
 
 
+@dataclass
+class PausedRun:
+    """A run of a built loop from t = 0, paused at a sample instant before its push: what
+    :func:`~twmr_drake.sim.runner.simulate` continues instead of starting again (once)."""
+
+    simulator: object  # the pydrake Simulator, its context at ``time``
+    fell: dict  # its monitor's record (make_simulator)
+    accuracy: float  # its integrator's target accuracy
+    time: float  # [s] where it stands
+    wall_time: float  # [s] spent advancing it so far
+
+
+@dataclass
+class PushSolution:
+    """What :func:`solve_push` found: the resolved ``scenario``; and, when the trials branched off
+    a run from t = 0, the trials' ``loop`` (its push source set to the solved force) and that run
+    (``paused``), else both None."""
+
+    scenario: Scenario
+    loop: object = None
+    paused: PausedRun | None = None
+
+
+def _distinct_times(times, values):
+    """The samples of a log without a repeated time (the branch's initialization logs the sample
+    it starts at again: the same values)."""
+    keep = np.ones(len(times), dtype=bool)
+    keep[1:] = times[1:] > times[:-1]
+    return times[keep], values[keep]
+
+
 def resolve_push(
     scenario: Scenario,
     build: Callable[[Scenario], object],
@@ -221,7 +267,23 @@ def resolve_push(
     seed: int,
     tolerance: float | None = None,
 ) -> Scenario:
-    """The scenario with its displacement push replaced by the force that gives it.
+    """The scenario with its displacement push replaced by the force that gives it
+    (:func:`solve_push`'s scenario; see there for the parameters and the record)."""
+    return solve_push(
+        scenario, build, push_trajectory, profile=profile, seed=seed, tolerance=tolerance
+    ).scenario
+
+
+def solve_push(
+    scenario: Scenario,
+    build: Callable[[Scenario], object],
+    push_trajectory: Callable[[Scenario], object],
+    *,
+    profile,
+    seed: int,
+    tolerance: float | None = None,
+) -> PushSolution:
+    """The force of a displacement push, with the run that the full run continues.
 
     Parameters
     ----------
@@ -241,16 +303,19 @@ def resolve_push(
 
     Returns
     -------
-    Scenario
-        A copy whose push has ``force`` [N] set, ``displacement`` None and ``resolved`` a
-        :class:`~twmr_drake.scenarios.PushResolution` (the target, the achieved displacement, the
-        tolerance, the profile, the seed and the number of trials).  If
-        the robot falls before the push, no force changes the run: the force is 0 N and the record
-        says so.
+    PushSolution
+        ``scenario``: a copy whose push has ``force`` [N] set, ``displacement`` None and
+        ``resolved`` a :class:`~twmr_drake.scenarios.PushResolution` (the target, the achieved
+        displacement, the tolerance, the profile, the seed and the number of trials).  If the robot
+        falls before the push, no force changes the run: the force is 0 N and the record says so
+        (``loop`` and ``paused`` None).  ``loop``: the loop the trials ran, its push source set
+        to the solved force (``TrajectorySource.UpdateTrajectory``; still its ``scenario`` the
+        trial's); ``paused``: its run from t = 0, paused at the sample instant before the branch
+        (None when the push starts in the first period).
     """
     p = scenario.push
     if p is None or p.displacement is None:
-        return scenario
+        return PushSolution(scenario)
     target = float(p.displacement)
     tol = push_tolerance(target) if tolerance is None else float(tolerance)
     trial = dataclasses.replace(
@@ -264,10 +329,27 @@ def resolve_push(
     loop.plant_context(root).SetContinuousState(list(trial.initial_state))
     branch_time = _sample_midpoint_before(p.start, period)
     branched = branch_time > 0
+    paused = None
     if branched:
-        pre, fell = make_simulator(loop, context=root)
-        pre.Initialize()
-        pre.AdvanceTo(branch_time)
+        # The run from t = 0 to the sample instant before the branch: the full run goes on from
+        # there.  A copy of it goes the last half period to the branch, with the step the run's
+        # own integrator takes there (a fresh one's first step is its initial step target).
+        wall = time.perf_counter()
+        run, fell = make_simulator(loop, context=root)
+        run.Initialize()
+        run.AdvanceTo(branch_time - 0.5 * period)
+        paused = PausedRun(
+            run,
+            fell,
+            integrator_accuracy(loop.hardware),
+            run.get_context().get_time(),
+            time.perf_counter() - wall,
+        )
+        if "t" not in fell:
+            half, fell = make_simulator(loop, context=run.get_context().Clone())
+            half.get_mutable_integrator().request_initial_step_size_target(0.5 * period)
+            half.Initialize(InitializeParams(suppress_initialization_events=True))
+            half.AdvanceTo(branch_time)
         if "t" in fell:
             resolved = PushResolution(
                 displacement=target,
@@ -276,8 +358,8 @@ def resolve_push(
                 seed=int(seed),
                 note=f"fell at {fell['t']:.3f} s, before the push: no force changes the run",
             )
-            return _with_force(scenario, 0.0, resolved)
-        root = pre.get_context()
+            return PushSolution(_with_force(scenario, 0.0, resolved))
+        root = half.get_context()
     # The window ends with the run (as the metric's does); simulate half a sample past its end, so
     # that the sample at its end is logged.
     window = min(p.window, trial.duration - p.start)
@@ -285,7 +367,8 @@ def resolve_push(
 
     def logged_displacement(context) -> float:
         log = loop.state_log.FindLog(context)
-        return push_displacement(log.sample_times(), log.data()[0], start=p.start, window=window)
+        t, x = _distinct_times(log.sample_times(), log.data()[0])
+        return push_displacement(t, x, start=p.start, window=window)
 
     def displacement_of(force: float, bound: float) -> float:
         source.UpdateTrajectory(
@@ -323,7 +406,9 @@ def resolve_push(
         seed=int(seed),
         trials=sol.trials,
     )
-    return _with_force(scenario, sol.force, resolved)
+    resolved_scenario = _with_force(scenario, sol.force, resolved)
+    source.UpdateTrajectory(push_trajectory(resolved_scenario))
+    return PushSolution(resolved_scenario, loop, paused)
 
 
 def _with_force(scenario: Scenario, force: float, resolved: PushResolution) -> Scenario:

@@ -18,7 +18,7 @@ import numpy as np
 from twmr_drake.errors import SimulationError
 from twmr_drake.scenarios import Scenario
 from twmr_drake.sim.diagram import ClosedLoop, make_closed_loop
-from twmr_drake.sim.integrator import DEFAULT_ACCURACY, make_simulator
+from twmr_drake.sim.integrator import DEFAULT_ACCURACY, integrator_accuracy, make_simulator
 from twmr_drake.sim.metrics import standard_metrics
 
 __all__ = ["SimulationResult", "simulate", "make_simulator", "DEFAULT_ACCURACY"]
@@ -88,12 +88,22 @@ def simulate(
     loop = closed_loop or make_closed_loop(scenario, hardware=hardware, seed=seed)
     scenario = loop.scenario
     period = loop.rules.period
-    sim, fell = make_simulator(loop, accuracy)
-    root = sim.get_mutable_context()
-    loop.plant_context(root).SetContinuousState(np.asarray(scenario.initial_state, dtype=float))
-    start = time.perf_counter()
+    paused, loop.paused = loop.paused, None
+    resumed = paused is not None and paused.accuracy == integrator_accuracy(loop.hardware, accuracy)
+    if resumed:
+        # The push solver's run from t = 0, paused at a sample instant before the push: going on
+        # takes the steps a run that never stopped takes (sim/push.py).
+        sim, fell = paused.simulator, paused.fell
+        root = sim.get_mutable_context()
+    else:
+        sim, fell = make_simulator(loop, accuracy)
+        root = sim.get_mutable_context()
+        loop.plant_context(root).SetContinuousState(np.asarray(scenario.initial_state, dtype=float))
+    # The wall time of the run counts the paused run's part.
+    start = time.perf_counter() - (paused.wall_time if resumed else 0.0)
     try:
-        sim.Initialize()
+        if not resumed:
+            sim.Initialize()
         # One period past the end, so that the command held on the last interval is logged too.
         sim.AdvanceTo(scenario.duration + period * 1.0000001)
     except RuntimeError as err:  # Drake's integrator (or the budget in make_simulator) gave up
