@@ -17,6 +17,7 @@ from twmr_drake.hardware.drivetrain import (
     DrivetrainLogic,
     GearboxConfig,
     MotorConfig,
+    _on_face,
     drivetrain_torque,
     make_drivetrain_output,
 )
@@ -340,3 +341,22 @@ def test_sampled_gate_sees_the_voltage_limit_end_the_contact():
         nxt = logic.update(end, 0.0, 100.0, memory)
         stays = nxt[DrivetrainLogic.I_FACE] == 1.0 and nxt[DrivetrainLogic.I_TRANSFER] == 0.0
         assert stays == engaged
+
+
+FACE_CASES = [
+    (f, d, j)
+    for f in (1.0, -1.0, 0.0)
+    for d, j in ((0.3, 0.1), (0.1, 0.3), (0.2, 0.2), (-0.05, 0.02), (0.0, -0.0), (1e-300, 0.0))
+]
+
+
+@pytest.mark.parametrize("face, drive, follow", FACE_CASES)
+def test_the_face_law_is_the_sign_rule_for_floats_arrays_and_expressions(face, drive, follow):
+    # the law as (drivetrain_torque) states it: d while f·(d − Jα) > 0, else Jα
+    expected = drive if face * (drive - follow) > 0.0 else follow
+    assert _on_face(face, drive, follow) == expected
+    arrays = _on_face(np.array([face]), np.array([drive]), np.array([follow]))
+    assert arrays[0] == expected
+    f, d, j = Variable("f"), Variable("d"), Variable("j")
+    law = _on_face(Expression(f), Expression(d), Expression(j))
+    assert law.Evaluate({f: face, d: drive, j: follow}) == expected

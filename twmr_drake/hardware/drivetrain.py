@@ -940,8 +940,30 @@ def drivetrain_torque(
         follow = logic.inertia * (
             c0 + g_v * velocity + g_th * angle + g_w * angular_velocity + g_f * push
         )
-        return scalar.where(face * (drive - follow) > 0.0, drive, follow)
+        return _on_face(face, drive, follow)
     return drive
+
+
+def _on_face(face, drive, follow):
+    """``drive`` while the gear pushes on its face, f·(d − Jα) > 0, else ``follow`` (Jα).
+
+    The sign of a difference of two floats is exact, so that is ``max(d, Jα)`` on face +1,
+    ``min(d, Jα)`` on face −1 and Jα in the play (f = 0): written so for a symbolic law, where
+    Drake's min/max nodes evaluate d and Jα once each per derivative (an if-then-else on
+    f·(d − Jα) evaluates d in its condition and again in its branch).  Scalar-generic (float,
+    float arrays, Expression).
+    """
+    if isinstance(face, float) and isinstance(drive, float) and isinstance(follow, float):
+        pushing = (face > 0.0 and drive > follow) or (face < 0.0 and drive < follow)
+        return drive if pushing else follow
+    if scalar.is_array(face) or scalar.is_array(drive) or scalar.is_array(follow):
+        pushing = ((face > 0.0) & (drive > follow)) | ((face < 0.0) & (drive < follow))
+        return np.where(pushing, drive, follow)
+    return scalar.where(
+        face > 0.0,
+        pm.max(drive, follow),
+        scalar.where(face < 0.0, pm.min(drive, follow), follow),
+    )
 
 
 def make_drivetrain_output(logic: DrivetrainLogic) -> SymbolicVectorSystem:
