@@ -53,12 +53,33 @@ def test_bisection_on_a_monotone_function_meets_the_tolerance_in_few_trials():
         return 0.003 + 0.5 * math.tanh(force / 12.0)
 
     sol = P.bisect_force(d, 0.15, tolerance=P.push_tolerance(0.15))
+    tried = list(calls)
     assert P.push_tolerance(0.15) == 0.002 and P.push_tolerance(1.0) == pytest.approx(0.01)
     assert abs(sol.achieved - 0.15) <= 0.002 and abs(d(sol.force) - 0.15) <= 0.002
     exact = 12.0 * math.atanh((0.15 - 0.003) / 0.5)
     assert sol.force == pytest.approx(exact, abs=0.002 / (0.5 / 12.0))
-    assert sol.trials == len(sol.history) <= 12 and sol.history[0] == (0.0, 0.003)
-    assert calls[0] == 0.0 and calls[1] == P.INITIAL_FORCE  # from 0 N, doubling from 1 N
+    assert sol.trials == len(sol.history) == len(tried) <= 12
+    # doubling from 1 N; 0 N is not simulated, d(1 N) lying below the tolerance band
+    assert tried[:3] == [P.INITIAL_FORCE, 2.0, 4.0] and 0.0 not in tried
+    assert d(P.INITIAL_FORCE) < 0.15 - 0.002
+
+
+def test_bisection_tries_0_n_when_the_first_force_does_not_lie_below_the_band():
+    # d(1 N) within the band: 0 N is tried (and is the answer when it meets the target too)
+    calls = []
+
+    def d(force):
+        calls.append(force)
+        return 0.149 + 0.001 * force
+
+    sol = P.bisect_force(d, 0.15, tolerance=0.002)
+    assert calls == [P.INITIAL_FORCE, 0.0] and sol.force == 0.0 and sol.trials == 2
+    # d(0) < target - tolerance <= d(1 N) < target: the same forces as from 0 N on
+    calls.clear()
+    sol = P.bisect_force(
+        lambda f: d(f) - 0.005 if f == 0.0 else d(f) - 0.0015, 0.15, tolerance=0.002
+    )
+    assert calls[:2] == [P.INITIAL_FORCE, 0.0] and abs(sol.achieved - 0.15) <= 0.002
 
 
 def test_bisection_refuses_what_no_force_gives_naming_the_field():

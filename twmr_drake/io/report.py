@@ -8,6 +8,7 @@ simulates the shipped scenario, judges the outcome against the paper's by the ex
 profile) and ``summary.json``.
 """
 
+import contextlib
 import dataclasses
 import functools
 import heapq
@@ -55,7 +56,7 @@ from twmr_drake.analysis.headline import (
     shared_experiments,
     unresolved_observation,
 )
-from twmr_drake.analysis.pool import process_pool
+from twmr_drake.analysis.pool import spawn_pool
 from twmr_drake.analysis.verdicts import (
     DEFAULT_SEEDS,
     TIGHTER,
@@ -609,16 +610,19 @@ def run_tasks(
     then=None,
     workers: int = 2,
     seconds: dict | None = None,
+    local: bool = False,
 ) -> dict:
     """{task: result} of ``tasks`` and of the tasks they lead to: on ``pool`` (an executor of
-    ``workers`` processes) or, without one, here.
+    ``workers`` processes), with ``local`` here too, or, without a pool, here.
 
     The longest tasks (:func:`_cost`) start first; ``then(task, result)`` returns the tasks a
     finished one leads to (e.g. the ablations of a verdict that disagrees), which join the queue
     at once, so no worker waits for a stage to end.  Results are keyed by task, so nothing
     depends on which worker ran what or in which order.  ``bar`` (tqdm) advances per finished
     task; ``cpu`` ({process id: CPU seconds}) adds up the tasks' CPU time per process and
-    ``seconds`` ({task: CPU seconds}) keeps each task's.
+    ``seconds`` ({task: CPU seconds}) keeps each task's.  With ``local`` this process runs tasks
+    between handing them to the pool: it has imported everything already, so it starts at once
+    while the pool's processes start up, and one process fewer imports the package.
     """
     results: dict = {}
     cpu = {} if cpu is None else cpu
@@ -656,7 +660,12 @@ def run_tasks(
         while queue and len(running) < 2 * workers:
             task = heapq.heappop(queue)[2]
             running[pool.submit(_timed, task)] = task
-        finished, _ = wait(running, return_when=FIRST_COMPLETED)
+        if local and queue:  # the next task here, then whatever the pool finished meanwhile
+            task = heapq.heappop(queue)[2]
+            done(task, _timed(task))
+            finished = [f for f in running if f.done()]
+        else:
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
         for f in finished:
             done(running.pop(f), f.result())
     return results
@@ -856,13 +865,16 @@ def reproduce(
 
     first = full + extra + mode_tasks + head_tasks + head_modes
     quiet = None if bar else True  # None: the bar is off when stderr is not a terminal
+    # With more than one worker, this process is one of them (run_tasks' ``local``).
     with (
-        process_pool(workers) as pool,
+        spawn_pool(workers - 1) if workers > 1 else contextlib.nullcontext() as pool,
         tqdm(total=0, desc="reproduce", unit="run", disable=quiet) as progress_bar,
     ):
         cpu: dict = {}
         spent: dict = {}
-        results = run_tasks(first, pool, progress_bar, cpu, then, workers, spent)
+        results = run_tasks(
+            first, pool, progress_bar, cpu, then, workers - 1, spent, local=pool is not None
+        )
     entries = [results[t] for t in full]
     # The headline's runs, before the experiments' entries drop what the headline observed.
     head_runs = [results[t] for t in head_tasks]

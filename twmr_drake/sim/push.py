@@ -123,7 +123,9 @@ def bisect_force(
 
     ``displacement_of`` is assumed to grow with F (``inf`` for a fall).  The bracket starts at
     F = 0 and doubles from ``initial_force`` until the displacement exceeds the target (or reaches
-    ``max_force``); bisection then halves it, down to :data:`FORCE_RESOLUTION`.  Every evaluation
+    ``max_force``); bisection then halves it, down to :data:`FORCE_RESOLUTION`.  F = 0 is
+    evaluated only when the displacement at ``initial_force`` (evaluated first) does not lie below
+    ``target − tolerance``: below, so does F = 0's, which then decides nothing.  Every evaluation
     counts toward ``max_trials``.
 
     With ``stop_above`` it is called as ``displacement_of(F, target + tolerance)`` and may return,
@@ -175,18 +177,31 @@ def bisect_force(
             return ForceSolution(force, d, len(history), history)
         return None
 
-    lo, d_lo = 0.0, evaluate(0.0)
-    if (sol := done(lo, d_lo)) is not None:
-        return sol
-    if d_lo > target:
-        d_lo = whole(0.0, d_lo)
-        raise ScenarioError(
-            f"{where} = {target} m is unreachable: without a push the wheel already moves "
-            f"{_describe(d_lo)} in the window"
-        )
-    hi = float(initial_force)
+    known: dict[float, float] = {}
+
+    def trial(force: float) -> float:
+        if force not in known:
+            known[force] = evaluate(force)
+        return known[force]
+
+    lo, hi = 0.0, float(initial_force)
+    # The displacement grows with the force, so d(0) <= d(initial_force): when that lies below
+    # target - tolerance, the trial at 0 N could neither meet the target nor exceed it, and the
+    # search goes on from initial_force either way; it is not simulated.
+    if trial(hi) < target - tolerance:
+        d_lo = math.nan  # below target - tolerance, not simulated
+    else:
+        d_lo = trial(0.0)
+        if (sol := done(lo, d_lo)) is not None:
+            return sol
+        if d_lo > target:
+            d_lo = whole(0.0, d_lo)
+            raise ScenarioError(
+                f"{where} = {target} m is unreachable: without a push the wheel already moves "
+                f"{_describe(d_lo)} in the window"
+            )
     while True:
-        d_hi = evaluate(hi)
+        d_hi = trial(hi)
         if (sol := done(hi, d_hi)) is not None:
             return sol
         if d_hi > target:
