@@ -49,9 +49,9 @@ def flc_from(theta0, duration=5.0):
 @pytest.mark.parametrize(
     "name, extra, absent",
     [
-        ("fig8", ["push_log"], ["measured_position"]),
-        ("fig16", ["measured_position"], ["push_log"]),
-        ("fig7", [], ["push_log", "measured_position"]),
+        ("fig8", ["push"], ["measured_position"]),
+        ("fig16", ["measured_position"], ["push"]),
+        ("fig7", [], ["push", "measured_position"]),
     ],
 )
 def test_make_closed_loop_names(name, extra, absent):
@@ -59,26 +59,25 @@ def test_make_closed_loop_names(name, extra, absent):
     d = loop.diagram
     assert d.get_name() == f"twmr_{name}"
     names = [s.get_name() for s in d.GetSystems()]
-    expected = [
-        "plant",
-        "controller",
-        "reference",
-        "push",
-        "state_log",
-        "reference_log",
-        "torque_log",
-        "measured_log",
-    ] + extra
+    expected = ["plant", "controller", "reference", "push", "logged", "log"]
+    expected += [n for n in extra if n != "push"]
     assert sorted(names) == sorted(expected)
     for n in absent:
-        assert n not in names
+        if n != "push":  # the push source is there without a push (zero), its log row is not
+            assert n not in names
     graph = d.GetGraphvizString()
     for n in expected + [f"twmr_{name}"]:
         assert n in graph
     assert loop.plant.get_name() == "plant" and loop.controller.get_name() == "controller"
-    assert loop.reference.get_name() == "reference"
-    assert (loop.push_log is not None) == ("push_log" in extra)
-    assert loop.state_log.get_name() == "state_log" and loop.torque_log.get_name() == "torque_log"
+    assert loop.reference.get_name() == "reference" and loop.log.get_name() == "log"
+    # one logger: the signals' rows, in order, without gaps
+    signals = ["state", "reference", "torque", "measured"] + (["push"] if "push" in extra else [])
+    assert list(loop.log_rows) == signals
+    sizes = {"state": 4, "reference": 4, "torque": 1, "measured": 4, "push": 1}
+    rows = [loop.log_rows[n] for n in signals]
+    assert [r.stop - r.start for r in rows] == [sizes[n] for n in signals]
+    assert rows[0].start == 0 and all(a.stop == b.start for a, b in zip(rows, rows[1:]))
+    assert loop.log.get_input_port().size() == rows[-1].stop
 
 
 @pytest.mark.parametrize(

@@ -1329,9 +1329,7 @@ def _montecarlo(scenario: Scenario, n: int, low, high, seed: int, criteria: Sett
 
     def output(system, context):
         loop = loops[-1]
-        log = loop.state_log.FindLog(context)
-        t = log.sample_times()
-        st = log.data().T
+        t, st = loop.series(context, "state")
         keep = t <= scenario.duration + 1e-9
         fell = "t" in falls[-1]
         if fell:

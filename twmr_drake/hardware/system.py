@@ -30,12 +30,14 @@ The plant must be built with :func:`resolve_plant_config` (the profile's resista
 ``actuation`` on, the drive friction moves from the plant to the drive train and the plant carries
 the reflected rotor inertia).
 
-Logs (:meth:`HardwarePorts.read_logs`; two VectorLogSinks at the period, ``HardwarePorts.logs``: the
-sampled model's whole output vector, and the applied torque; row names in
-``HardwarePorts.log_names``): ``sensor_raw`` [encoder counts, accel forward code, accel up code,
-gyro code] read at t_k; ``applied_torque`` the torque the plant receives, at t_k⁻ (before the
-command update at t_k); ``drivetrain`` [current (as wheel torque), face, momentum-transfer torque,
-gap δ, rotor rate] as set at t_k for the period that starts.
+Logs (``HardwarePorts.log_ports``: the sampled model's whole output vector, "sample", and the
+applied torque, "applied_torque", to be logged at the period; with ``log`` two VectorLogSinks of
+them, ``HardwarePorts.logs``, read by :meth:`HardwarePorts.read_logs`; ``make_closed_loop`` logs
+them in the loop's one log instead; row names in ``HardwarePorts.log_names``): ``sensor_raw``
+[encoder counts, accel forward code, accel up code, gyro code] read at t_k; ``applied_torque``
+the torque the plant receives, at t_k⁻ (before the command update at t_k); ``drivetrain``
+[current (as wheel torque), face, momentum-transfer torque, gap δ, rotor rate] as set at t_k for
+the period that starts.
 """
 
 import copy
@@ -195,18 +197,26 @@ class HardwarePorts:
     logs: dict = field(default_factory=dict)  # sink name → VectorLogSink (sampled at the period)
     log_names: dict = field(default_factory=dict)  # log name → tuple of row names
     log_rows: dict = field(default_factory=dict)  # log name → (sink name, row indices in that sink)
+    log_ports: dict = field(default_factory=dict)  # sink name → the OutputPort it logs
 
-    def read_logs(self, root_context) -> dict:
+    def read_logs(self, root_context, series=None) -> dict:
         """Each log (``log_names``) as (sample times (N,), data (N, rows)) from a finished
-        simulation.
+        simulation: from the sinks ``logs``, or with ``series(root_context, sink name) -> (times,
+        data (N, sink rows))`` from wherever the caller logged ``log_ports``.
 
         Several logs share one sink (the sampled model's whole output vector is logged once: a
         logger per signal would cost dependency tracking at every derivative evaluation).
         """
+        if series is None:
+
+            def series(root, sink_name):
+                log = self.logs[sink_name].FindLog(root)
+                return log.sample_times(), log.data().T
+
         out = {}
         for name, (sink_name, rows) in self.log_rows.items():
-            log = self.logs[sink_name].FindLog(root_context)
-            out[name] = (log.sample_times().copy(), log.data()[list(rows), :].T.copy())
+            t, data = series(root_context, sink_name)
+            out[name] = (t.copy(), data[:, list(rows)].copy())
         return out
 
 
@@ -366,8 +376,8 @@ def add_hardware(
     ``disturbance``, the push force [N] source (the accelerometer and the rotor coupling need ẍ, θ̈,
     which depend on it), defaults to whatever already feeds the plant's "disturbance" input, else
     zero — so connect the push to the plant *before* calling this, or pass it here.  ``log`` adds
-    VectorLogSinks (at the period) for the raw readings and the drive train.  Returns the
-    :class:`HardwarePorts`.
+    VectorLogSinks (at the period) of ``HardwarePorts.log_ports`` (the raw readings and the drive
+    train); without it the caller logs those ports.  Returns the :class:`HardwarePorts`.
     """
     config = config.validate()
     period = float(period)
@@ -480,40 +490,37 @@ def add_hardware(
         builder.Connect(applied, plant.GetInputPort("torque"))
     builder.Connect(applied, inputs["torque"])
 
+    # One log for everything the sampled model computes at t_k (its whole "sample" vector): the
+    # raw readings and the drive-train fields are rows of it.
+    log_ports = {"sample": sample_port, "applied_torque": applied}
     log_rows = {}
+    if raw is not None:
+        log_rows["sensor_raw"] = ("sample", tuple(range(4, 8)))
+        log_names["sensor_raw"] = tuple(SensorSuite.raw_names)
+    log_rows["applied_torque"] = ("applied_torque", (0,))
+    log_names["applied_torque"] = ("applied_torque",)
+    if drivetrain is not None:
+        fields = (
+            DrivetrainLogic.I_CURRENT,
+            DrivetrainLogic.I_FACE,
+            DrivetrainLogic.I_TRANSFER,
+            DrivetrainLogic.I_GAP,
+            DrivetrainLogic.I_ROTOR_RATE,
+        )
+        log_rows["drivetrain"] = (
+            "sample",
+            tuple(model.output_size + model.drivetrain_offset + j for j in fields),
+        )
+        log_names["drivetrain"] = tuple(
+            "motor_torque_state face transfer_torque gap rotor_rate".split()
+        )
     if log:
-
-        def add_sink(name, port):
+        for name, port in log_ports.items():
             sink = builder.AddNamedSystem(
                 f"{prefix}_{name}_log", VectorLogSink(port.size(), period)
             )
             builder.Connect(port, sink.get_input_port())
             logs[name] = sink
-
-        # One sink for everything the sampled model computes at t_k (its whole "sample" vector):
-        # the raw readings and the drive-train fields are rows of it.
-        add_sink("sample", sample_port)
-        if raw is not None:
-            log_rows["sensor_raw"] = ("sample", tuple(range(4, 8)))
-            log_names["sensor_raw"] = tuple(SensorSuite.raw_names)
-        add_sink("applied_torque", applied)
-        log_rows["applied_torque"] = ("applied_torque", (0,))
-        log_names["applied_torque"] = ("applied_torque",)
-        if drivetrain is not None:
-            fields = (
-                DrivetrainLogic.I_CURRENT,
-                DrivetrainLogic.I_FACE,
-                DrivetrainLogic.I_TRANSFER,
-                DrivetrainLogic.I_GAP,
-                DrivetrainLogic.I_ROTOR_RATE,
-            )
-            log_rows["drivetrain"] = (
-                "sample",
-                tuple(model.output_size + model.drivetrain_offset + j for j in fields),
-            )
-            log_names["drivetrain"] = tuple(
-                "motor_torque_state face transfer_torque gap rotor_rate".split()
-            )
     return HardwarePorts(
         measured_state=measured,
         torque_input=command.get_input_port(),
@@ -522,6 +529,7 @@ def add_hardware(
         logs=logs,
         log_names=log_names,
         log_rows=log_rows,
+        log_ports=log_ports,
     )
 
 

@@ -1,4 +1,4 @@
-"""The closed-loop diagram factory: plant, reference, controller, push and loggers, wired by name.
+"""The closed-loop diagram factory: plant, reference, controller, push and the log, wired by name.
 
 ``make_closed_loop(scenario)`` builds::
 
@@ -21,6 +21,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem, Outpu
 from pydrake.systems.primitives import (
     ConstantVectorSource,
     MatrixGain,
+    Multiplexer,
     TrajectorySource,
     VectorLogSink,
 )
@@ -75,11 +76,15 @@ class ClosedLoop:
     reference: LeafSystem
     pendulum_reference: float  # θ_r [rad] used by the reference
     rules: SampledLoopRules  # period, τ_s, saturation, delay, push and fall of the loop
-    state_log: VectorLogSink  # true plant state [x, ẋ, θ, θ̇]
-    reference_log: VectorLogSink  # [x_r, v_r, θ_r, 0] as the controller sampled it
-    torque_log: VectorLogSink  # the held torque (logged one sample late, see simulate)
-    measured_log: VectorLogSink  # the measured state the controller reads
-    push_log: VectorLogSink | None = None  # push force [N]
+    # The one logger of the loop, at the controller period (a logger per signal would cost its
+    # dependency tracking at every derivative evaluation and its event at every sample), and the
+    # rows of each signal in it (LOGGED): "state" the true plant state [x, ẋ, θ, θ̇],
+    # "reference" [x_r, v_r, θ_r, 0] as the controller sampled it, "torque" the held torque
+    # (logged one sample late, see simulate), "measured" the measured state the controller
+    # reads, "push" the push force [N] (with a push), and under a hardware profile
+    # "hardware_sample" and "hardware_applied_torque" (HardwarePorts.log_ports).
+    log: VectorLogSink
+    log_rows: dict  # signal name → slice of the log's rows
     hardware: object = None  # the HardwareConfig in effect
     seed: int = 0  # sensor-noise seed
     extras: dict = field(default_factory=dict)  # hardware-model systems and logs, by name
@@ -95,6 +100,27 @@ class ClosedLoop:
     def plant_context(self, root_context):
         """The plant's subcontext of a root context."""
         return self.plant.GetMyMutableContextFromRoot(root_context)
+
+    def series(self, root_context, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """(sample times (N,), samples (N, rows)) of the logged signal ``name`` (``log_rows``) in
+        a simulated root context (copies)."""
+        log = self.log.FindLog(root_context)
+        return log.sample_times().copy(), log.data()[self.log_rows[name], :].T.copy()
+
+    def current(self, root_context, name: str) -> np.ndarray:
+        """The value the log would record of the signal ``name`` at the context's time."""
+        value = self.log.get_input_port().Eval(self.log.GetMyContextFromRoot(root_context))
+        return np.asarray(value[self.log_rows[name]], dtype=float).copy()
+
+    def hardware_logs(self, root_context) -> dict:
+        """The hardware model's logs (``HardwarePorts.read_logs``: name → (times, data)) from
+        this loop's log; empty under the nominal profile."""
+        ports = self.extras.get("hardware_ports")
+        if ports is None or not ports.log_rows:
+            return {}
+        return ports.read_logs(
+            root_context, lambda root, sink: self.series(root, f"hardware_{sink}")
+        )
 
 
 def operating_point(scenario: Scenario) -> tuple[float, float]:
@@ -241,7 +267,9 @@ def make_closed_loop(
 
     # Measurement and actuation stages: pass-throughs in the nominal profile; sensors + estimator
     # and motor + gearbox under a hardware profile.
-    hw = add_hardware(builder, plant, hardware, period=scenario.controller_period, seed=seed)
+    hw = add_hardware(
+        builder, plant, hardware, period=scenario.controller_period, seed=seed, log=False
+    )
     measured: OutputPort = hw.measured_state
 
     ref = scenario.reference
@@ -273,21 +301,25 @@ def make_closed_loop(
     builder.Connect(reference_port, controller.GetInputPort("reference"))
     builder.Connect(controller.GetOutputPort("torque"), hw.torque_input)
 
-    push_log = None
-
-    period = scenario.controller_period
-
-    def log(name, port):
-        sink = builder.AddNamedSystem(name, VectorLogSink(port.size(), period))
-        builder.Connect(port, sink.get_input_port())
-        return sink
-
-    state_log = log("state_log", plant.GetOutputPort("state"))
-    reference_log = log("reference_log", reference_port)
-    torque_log = log("torque_log", controller.GetOutputPort("torque"))
-    measured_log = log("measured_log", measured)
+    signals = {
+        "state": plant.GetOutputPort("state"),
+        "reference": reference_port,
+        "torque": controller.GetOutputPort("torque"),
+        "measured": measured,
+    }
     if scenario.push is not None:
-        push_log = log("push_log", push.get_output_port())
+        signals["push"] = push.get_output_port()
+    signals.update({f"hardware_{name}": port for name, port in hw.log_ports.items()})
+    sizes = [port.size() for port in signals.values()]
+    logged = builder.AddNamedSystem("logged", Multiplexer(sizes))
+    for i, port in enumerate(signals.values()):
+        builder.Connect(port, logged.get_input_port(i))
+    log = builder.AddNamedSystem(
+        "log", VectorLogSink(logged.get_output_port().size(), scenario.controller_period)
+    )
+    builder.Connect(logged.get_output_port(), log.get_input_port())
+    starts = np.cumsum([0, *sizes])
+    log_rows = {name: slice(int(a), int(b)) for name, a, b in zip(signals, starts, starts[1:])}
     diagram = builder.Build()
     diagram.set_name(f"twmr_{scenario.name}")
     return ClosedLoop(
@@ -298,11 +330,8 @@ def make_closed_loop(
         reference=reference,
         pendulum_reference=theta_r,
         rules=rules,
-        state_log=state_log,
-        reference_log=reference_log,
-        torque_log=torque_log,
-        measured_log=measured_log,
-        push_log=push_log,
+        log=log,
+        log_rows=log_rows,
         hardware=hardware,
         seed=seed,
         extras={"hardware_ports": hw, "hardware_systems": dict(hw.systems)},

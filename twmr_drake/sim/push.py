@@ -380,9 +380,11 @@ def solve_push(
     window = min(p.window, trial.duration - p.start)
     end = p.start + window + 0.5 * period
 
+    x_row = loop.log_rows["state"].start  # x [m], the first row of the logged state
+
     def logged_displacement(context) -> float:
-        log = loop.state_log.FindLog(context)
-        t, x = _distinct_times(log.sample_times(), log.data()[0])
+        log = loop.log.FindLog(context)
+        t, x = _distinct_times(log.sample_times(), log.data()[x_row])
         return push_displacement(t, x, start=p.start, window=window)
 
     def displacement_of(force: float, bound: float) -> float:

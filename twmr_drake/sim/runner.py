@@ -114,25 +114,17 @@ def simulate(
         ) from None
     wall = time.perf_counter() - start
 
-    def series(sink):
-        log = sink.FindLog(root)
-        return log.sample_times().copy(), log.data().T.copy()
-
-    def now(sink):  # the value a logger would record at the end of the run
-        return np.asarray(
-            sink.get_input_port().Eval(sink.GetMyContextFromRoot(root)), dtype=float
-        ).copy()
-
-    t, state = series(loop.state_log)
-    _, reference = series(loop.reference_log)
-    _, torque_held = series(loop.torque_log)
-    _, measured = series(loop.measured_log)
-    push = series(loop.push_log)[1][:, 0] if loop.push_log is not None else np.zeros(len(t))
+    t, state = loop.series(root, "state")
+    _, reference = loop.series(root, "reference")
+    _, torque_held = loop.series(root, "torque")
+    _, measured = loop.series(root, "measured")
+    pushed = "push" in loop.log_rows
+    push = loop.series(root, "push")[1][:, 0] if pushed else np.zeros(len(t))
     # The logger at t_k sees the torque held before the update at t_k (u_{k−1}): shift back by one;
     # the last logged sample's own command is the one held at the end of the run.
     torque = np.empty(len(t))
     torque[:-1] = torque_held[1:, 0]
-    torque[-1] = now(loop.torque_log)[0]
+    torque[-1] = loop.current(root, "torque")[0]
     fell_at = fell.get("t")
     stop = fell_at if fell_at is not None else scenario.duration
     keep = t <= stop + 1e-9
@@ -142,16 +134,16 @@ def simulate(
     if fell_at is not None and t[-1] < fell_at - 1e-9:
         # The fall was caught between two samples: end the series with the state at the fall.
         t = np.append(t, fell_at)
-        state = np.vstack([state, now(loop.state_log)])
-        reference = np.vstack([reference, now(loop.reference_log)])
-        measured = np.vstack([measured, now(loop.measured_log)])
-        push = np.append(push, now(loop.push_log)[0] if loop.push_log is not None else 0.0)
-        torque = np.append(torque, now(loop.torque_log)[0])
+        state = np.vstack([state, loop.current(root, "state")])
+        reference = np.vstack([reference, loop.current(root, "reference")])
+        measured = np.vstack([measured, loop.current(root, "measured")])
+        push = np.append(push, loop.current(root, "push")[0] if pushed else 0.0)
+        torque = np.append(torque, loop.current(root, "torque")[0])
     extras = {}
     ports = loop.extras.get("hardware_ports")
     if ports is not None and ports.log_rows:
         hw = {}
-        for key, (lt, data) in ports.read_logs(root).items():
+        for key, (lt, data) in loop.hardware_logs(root).items():
             data = data[lt <= t[-1] + 1e-9]
             if len(data) == len(t) - 1:
                 # The run ended between samples (a fall): hold the last reading.
