@@ -279,14 +279,20 @@ def test_force_push_is_untouched_and_the_trajectory_is_the_diagrams():
     assert P.profile_label(object()) == "custom"
 
 
-@pytest.mark.parametrize("profile", ["nominal", "hardware"])
-def test_the_full_run_continues_the_solvers_run_bit_for_bit(profile):
-    s = dataclasses.replace(builtin_scenario("fig8"), duration=17.0)
+@pytest.mark.parametrize(
+    "profile, start", [("nominal", 15.0), ("hardware", 15.0), ("nominal", 2.0), ("nominal", 2.004)]
+)
+def test_the_full_run_continues_the_solvers_run_bit_for_bit(profile, start):
+    s = builtin_scenario("fig8")
+    s = dataclasses.replace(
+        s, duration=start + 2.0, push=dataclasses.replace(s.push, start=start, window=1.5)
+    )
     loop = make_closed_loop(s, hardware=profile, seed=2)
     paused, period = loop.paused, s.controller_period
-    # paused one sample before the push start (15 s, a sample instant): the trials branch from
-    # half a period later
-    assert paused is not None and paused.time == pytest.approx(s.push.start - period)
+    # paused one sample before the last sample instant at or before the push start, at the very
+    # instant Drake's periodic events compute (k·T; (k + 1/2)·T − T/2 is not always that double)
+    k = math.floor(start / period + 1e-9)
+    assert paused is not None and paused.time == (k - 1) * period
     assert not paused.fell and loop.scenario.push.force > 0
     resumed = simulate(loop.scenario, closed_loop=loop)
     assert loop.paused is None  # continued once

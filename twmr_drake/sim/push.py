@@ -242,6 +242,12 @@ def _sample_midpoint_before(start: float, period: float) -> float:
     return (math.floor(start / period + 1e-9) - 0.5) * period
 
 
+def _sample_before_interval(start: float, period: float) -> float:
+    """The sample instant that starts that interval, k·T as Drake's periodic events compute it
+    (k an integer: a pause there is at the event itself, not a rounding error away from it)."""
+    return (math.floor(start / period + 1e-9) - 1) * period
+
+
 @dataclass
 class PausedRun:
     """A run of a built loop from t = 0, paused at a sample instant before its push: what
@@ -352,7 +358,7 @@ def solve_push(
         wall = time.perf_counter()
         run, fell = make_simulator(loop, context=root)
         run.Initialize()
-        run.AdvanceTo(branch_time - 0.5 * period)
+        run.AdvanceTo(_sample_before_interval(p.start, period))
         paused = PausedRun(
             run,
             fell,
