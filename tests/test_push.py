@@ -59,13 +59,43 @@ def test_bisection_on_a_monotone_function_meets_the_tolerance_in_few_trials():
     exact = 12.0 * math.atanh((0.15 - 0.003) / 0.5)
     assert sol.force == pytest.approx(exact, abs=0.002 / (0.5 / 12.0))
     assert sol.trials == len(sol.history) == len(tried) <= 12
-    # doubling from 1 N; 0 N is not simulated, d(1 N) lying below the tolerance band
-    assert tried[:3] == [P.INITIAL_FORCE, 2.0, 4.0] and 0.0 not in tried
-    assert d(P.INITIAL_FORCE) < 0.15 - 0.002
+    # probes from 4 N down: 4 N beyond the band, 2 N below it, so 1 N and 0 N are not simulated
+    assert tried[:2] == [4 * P.INITIAL_FORCE, 2 * P.INITIAL_FORCE]
+    assert 0.0 not in tried and P.INITIAL_FORCE not in tried
+    # the answer of the search that simulates every force it asks for
+    plain = P.bisect_force(d, 0.15, tolerance=0.002, probe=False)
+    assert (plain.force, plain.achieved) == (sol.force, sol.achieved)
+    assert [f for f, _ in plain.history][:3] == [0.0, P.INITIAL_FORCE, 2.0]
+    assert plain.trials > sol.trials
 
 
-def test_bisection_tries_0_n_when_the_first_force_does_not_lie_below_the_band():
-    # d(1 N) within the band: 0 N is tried (and is the answer when it meets the target too)
+RESPONSES = {  # monotone displacements [m] of a force [N]
+    "saturating": lambda f: 0.003 + 0.5 * math.tanh(f / 12.0),
+    "light": lambda f: 0.001 + 0.3 * f,  # the target below 1 N
+    "heavy": lambda f: 0.0005 * f,  # the target beyond 64 N
+    "flat top": lambda f: min(0.15 + 0.0001 * f, 0.02 + 0.06 * f),
+    "a fall beyond 5 N": lambda f: math.inf if f > 5.0 else 0.03 * f,
+}
+
+
+@pytest.mark.parametrize("response", RESPONSES.values(), ids=RESPONSES.keys())
+def test_probes_give_the_plain_searchs_answer(response):
+    def cut(force, bound):  # a trial cut short beyond the bound
+        d = response(force)
+        return d if d <= bound else bound + 0.5 * min(d - bound, 1.0)
+
+    def solve(**kwargs):
+        try:
+            sol = P.bisect_force(cut, 0.15, tolerance=0.002, stop_above=True, **kwargs)
+        except ScenarioError as err:
+            return str(err)
+        return sol.force, sol.achieved
+
+    assert solve() == solve(probe=False)
+
+
+def test_bisection_tries_0_n_when_no_probe_lies_below_the_band():
+    # 4, 2 and 1 N beyond or within the band: 0 N is tried, and is the answer when it meets it
     calls = []
 
     def d(force):
@@ -73,13 +103,8 @@ def test_bisection_tries_0_n_when_the_first_force_does_not_lie_below_the_band():
         return 0.149 + 0.001 * force
 
     sol = P.bisect_force(d, 0.15, tolerance=0.002)
-    assert calls == [P.INITIAL_FORCE, 0.0] and sol.force == 0.0 and sol.trials == 2
-    # d(0) < target - tolerance <= d(1 N) < target: the same forces as from 0 N on
-    calls.clear()
-    sol = P.bisect_force(
-        lambda f: d(f) - 0.005 if f == 0.0 else d(f) - 0.0015, 0.15, tolerance=0.002
-    )
-    assert calls[:2] == [P.INITIAL_FORCE, 0.0] and abs(sol.achieved - 0.15) <= 0.002
+    assert calls == [4.0, 2.0, P.INITIAL_FORCE, 0.0] and sol.force == 0.0 and sol.trials == 4
+    assert P.bisect_force(d, 0.15, tolerance=0.002, probe=False).force == 0.0
 
 
 def test_bisection_refuses_what_no_force_gives_naming_the_field():

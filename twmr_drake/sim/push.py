@@ -118,15 +118,16 @@ def bisect_force(
     max_trials: int = MAX_TRIALS,
     where: str = _FIELD,
     stop_above: bool = False,
+    probe: bool = True,
 ) -> ForceSolution:
     """The force F in [0, max_force] with ``|displacement_of(F) − target| <= tolerance``.
 
     ``displacement_of`` is assumed to grow with F (``inf`` for a fall).  The bracket starts at
     F = 0 and doubles from ``initial_force`` until the displacement exceeds the target (or reaches
-    ``max_force``); bisection then halves it, down to :data:`FORCE_RESOLUTION`.  F = 0 is
-    evaluated only when the displacement at ``initial_force`` (evaluated first) does not lie below
-    ``target − tolerance``: below, so does F = 0's, which then decides nothing.  Every evaluation
-    counts toward ``max_trials``.
+    ``max_force``); bisection then halves it, down to :data:`FORCE_RESOLUTION`.  Every evaluation
+    counts toward ``max_trials``.  With ``probe`` (default), 4, 2 and 1 × ``initial_force`` are
+    evaluated first, from the top, until one lies below ``target − tolerance``; the search then
+    simulates none of the forces below it (they lie below too): the same answer in fewer trials.
 
     With ``stop_above`` it is called as ``displacement_of(F, target + tolerance)`` and may return,
     for a force that moves the wheel farther than that bound, any lower bound of the displacement
@@ -177,29 +178,40 @@ def bisect_force(
             return ForceSolution(force, d, len(history), history)
         return None
 
+    # The displacement grows with the force: a force below one whose displacement lies below
+    # the band [target − tolerance, target + tolerance] lies below it too, and its trial would
+    # decide nothing the search does not know already.  So the doubling points 4, 2, 1 × the
+    # initial force are tried first, from the top, until one lies below the band (a trial beyond
+    # the bound ends early, so a high one is cheap); the search then runs as it always does, from
+    # 0 N, and a force it asks for whose side is known that way is not simulated (it is given
+    # the displacement of the tried force above it, which is on the same side).  Its answer is
+    # the search's without them, whatever the probes found.
+    below = target - tolerance
     known: dict[float, float] = {}
 
     def trial(force: float) -> float:
         if force not in known:
+            lows = [d for f, d in known.items() if f >= force and d < below]
+            if lows:
+                return min(lows)
             known[force] = evaluate(force)
         return known[force]
 
+    if probe:
+        for j in (2, 1, 0):
+            force = float(initial_force) * 2.0**j
+            if force <= max_force and trial(force) < below:
+                break
     lo, hi = 0.0, float(initial_force)
-    # The displacement grows with the force, so d(0) <= d(initial_force): when that lies below
-    # target - tolerance, the trial at 0 N could neither meet the target nor exceed it, and the
-    # search goes on from initial_force either way; it is not simulated.
-    if trial(hi) < target - tolerance:
-        d_lo = math.nan  # below target - tolerance, not simulated
-    else:
-        d_lo = trial(0.0)
-        if (sol := done(lo, d_lo)) is not None:
-            return sol
-        if d_lo > target:
-            d_lo = whole(0.0, d_lo)
-            raise ScenarioError(
-                f"{where} = {target} m is unreachable: without a push the wheel already moves "
-                f"{_describe(d_lo)} in the window"
-            )
+    d_lo = trial(lo)
+    if (sol := done(lo, d_lo)) is not None:
+        return sol
+    if d_lo > target:
+        d_lo = whole(0.0, d_lo)
+        raise ScenarioError(
+            f"{where} = {target} m is unreachable: without a push the wheel already moves "
+            f"{_describe(d_lo)} in the window"
+        )
     while True:
         d_hi = trial(hi)
         if (sol := done(hi, d_hi)) is not None:
