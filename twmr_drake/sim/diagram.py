@@ -78,7 +78,7 @@ class ClosedLoop:
     rules: SampledLoopRules  # period, τ_s, saturation, delay, push and fall of the loop
     # The one logger of the loop, at the controller period (a logger per signal would cost its
     # dependency tracking at every derivative evaluation and its event at every sample), and the
-    # rows of each signal in it (LOGGED): "state" the true plant state [x, ẋ, θ, θ̇],
+    # rows of each signal in it: "state" the true plant state [x, ẋ, θ, θ̇],
     # "reference" [x_r, v_r, θ_r, 0] as the controller sampled it, "torque" the held torque
     # (logged one sample late, see simulate), "measured" the measured state the controller
     # reads, "push" the push force [N] (with a push), and under a hardware profile

@@ -13,7 +13,7 @@ The push displacement is :func:`twmr_drake.sim.metrics.push_displacement`:
 default; not past the run's end), x the true wheel position [m] sampled at the controller's
 instants: the same metric every run with a push reports (``push_displacement``).
 
-How it is solved (:func:`resolve_push`):
+How it is solved (:func:`solve_push`; :func:`resolve_push` returns its scenario):
 
 * one closed loop is built with a placeholder force and its run from t = 0 is advanced to the
   sample instant t_{k−1} = t_k − T, t_k the last sample instant at or before the push start (nothing
@@ -183,9 +183,9 @@ def bisect_force(
     # decide nothing the search does not know already.  So the doubling points 4, 2, 1 × the
     # initial force are tried first, from the top, until one lies below the band (a trial beyond
     # the bound ends early, so a high one is cheap); the search then runs as it always does, from
-    # 0 N, and a force it asks for whose side is known that way is not simulated (it is given
-    # the displacement of the tried force above it, which is on the same side).  Its answer is
-    # the search's without them, whatever the probes found.
+    # 0 N, and a force it asks for whose side is known that way is not simulated (it is given the
+    # smallest displacement below the band of the forces tried above it: the same side, so the
+    # same decisions).  Its answer is the search's without probes, whatever the probes found.
     below = target - tolerance
     known: dict[float, float] = {}
 
@@ -274,9 +274,10 @@ class PausedRun:
 
 @dataclass
 class PushSolution:
-    """What :func:`solve_push` found: the resolved ``scenario``; and, when the trials branched off
-    a run from t = 0, the trials' ``loop`` (its push source set to the solved force) and that run
-    (``paused``), else both None."""
+    """What :func:`solve_push` found: the resolved ``scenario``; the trials' ``loop``, its push
+    source set to the solved force (None when no force was solved: a displacement not asked for, or
+    a fall before the push); and that loop's run from t = 0 paused before the push (``paused``;
+    None also when the push starts in the first period, where the trials start at t = 0)."""
 
     scenario: Scenario
     loop: object = None
@@ -321,7 +322,7 @@ def solve_push(
     Parameters
     ----------
     scenario : Scenario
-        Validated; returned as it is unless its push gives a ``displacement``.
+        Validated; the solution's scenario as it is unless its push gives a ``displacement``.
     build : callable
         Scenario → :class:`~twmr_drake.sim.diagram.ClosedLoop` under the profile and seed being
         run (``make_closed_loop`` passes itself, so that the trials run the very same diagram).
