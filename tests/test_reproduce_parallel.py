@@ -7,6 +7,7 @@ import pytest
 
 from twmr_drake.analysis.explain import ABLATIONS
 from twmr_drake.analysis.headline import HeadlineRun, observation, run_headline
+from twmr_drake.analysis.pool import MAX_WORKERS
 from twmr_drake.analysis.verdicts import RunTask, run_metrics
 from twmr_drake.io.report import VOLATILE_KEYS, reproduce, write_report
 from twmr_drake.io.sections import agrees_cell, disagreement_lines
@@ -152,3 +153,11 @@ def test_a_headline_run_taken_from_an_experiment_s_run_is_that_run():
     )["headline"]
     own = run_headline(HeadlineRun("reference (15)", "flc", "hardware", seed))
     assert {k: own[k] for k in shared} == shared
+
+
+@pytest.mark.parametrize("workers", [0, -1, MAX_WORKERS + 1, 1.7, True, "2"])
+def test_reproduce_refuses_a_bad_worker_count_before_any_work(tmp_path, workers):
+    out = tmp_path / "out"
+    with pytest.raises(ValueError, match=rf"workers must be an integer in \[1, {MAX_WORKERS}\]"):
+        reproduce(out, names=("fig7",), workers=workers, bar=False)
+    assert not out.exists()

@@ -15,7 +15,7 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor
 from contextlib import contextmanager
 
-__all__ = ["MAX_WORKERS", "spawn_pool", "process_pool", "process_map"]
+__all__ = ["MAX_WORKERS", "check_workers", "spawn_pool", "process_pool", "process_map"]
 
 #: The most worker processes any command or analysis starts (each imports pydrake: ~150 MB).
 MAX_WORKERS = 32
@@ -38,11 +38,17 @@ def _exit_with_parent(parent: int) -> None:
     threading.Thread(target=watch, name="twmr-parent-watch", daemon=True).start()
 
 
+def check_workers(workers) -> int:
+    """``workers`` if it is an integer in [1, :data:`MAX_WORKERS`], else a ValueError naming it."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= MAX_WORKERS:
+        raise ValueError(f"workers must be an integer in [1, {MAX_WORKERS}], got {workers!r}")
+    return workers
+
+
 def spawn_pool(workers: int) -> ProcessPoolExecutor:
     """A ``ProcessPoolExecutor`` of ``workers`` processes started with ``spawn`` (caller shuts
     it), each ending itself once this process is gone (:func:`_exit_with_parent`)."""
-    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= MAX_WORKERS:
-        raise ValueError(f"workers must be an integer in [1, {MAX_WORKERS}], got {workers!r}")
+    check_workers(workers)
     return ProcessPoolExecutor(
         max_workers=workers,
         mp_context=multiprocessing.get_context("spawn"),

@@ -56,7 +56,7 @@ from twmr_drake.analysis.headline import (
     shared_experiments,
     unresolved_observation,
 )
-from twmr_drake.analysis.pool import spawn_pool
+from twmr_drake.analysis.pool import check_workers, spawn_pool
 from twmr_drake.analysis.verdicts import (
     DEFAULT_SEEDS,
     TIGHTER,
@@ -760,9 +760,9 @@ def reproduce(
     """
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
         raise ScenarioError(f"seed: must be a non-negative integer, got {seed!r}")
+    workers = os.cpu_count() or 1 if workers is None else check_workers(workers)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    workers = os.cpu_count() or 1 if workers is None else int(workers)
     started = time.perf_counter()
     names, profiles = tuple(names), tuple(profiles)
     simulated = [n for n in names if n != "fig18"]  # fig18 is a computation, not a run
@@ -1019,7 +1019,7 @@ def bench_reproduce(
     Returns ``serial_wall_s``, ``parallel_wall_s``, ``speedup`` (their ratio), ``workers``,
     ``tasks``, each run's ``task_cpu_s`` and ``busiest_worker_cpu_s``, and ``same_results``.
     """
-    workers = os.cpu_count() or 1 if workers is None else int(workers)
+    workers = os.cpu_count() or 1 if workers is None else check_workers(workers)
     runs = {}
     for w in (1, workers):
         with tempfile.TemporaryDirectory(prefix="twmr-bench-") as tmp:
