@@ -39,7 +39,7 @@ from pydrake.systems.primitives import (
 )
 
 from twmr_drake.analysis import batch
-from twmr_drake.analysis.experiments import EXPERIMENTS, scenario_for
+from twmr_drake.analysis.experiments import has_own_scenario, scenario_for
 from twmr_drake.analysis.synthesis import ROA_BOX_HALF_WIDTHS, search_motor, search_scenario
 from twmr_drake.control.design import design_lqr
 from twmr_drake.control.registry import controller_config
@@ -200,7 +200,7 @@ def run_bench(
     for profile in profiles:
         acc = profile_accuracy(profile)
         for name in names:
-            if name == "fig18" or EXPERIMENTS[name].evaluate is not None:
+            if not has_own_scenario(name):
                 continue  # no diagram of its own (fig18: a gain study; remark1: fig15's, fig16's)
             # A push given by its displacement is solved once here, not in every repeat.
             scenario = make_closed_loop(scenario_for(name, profile), hardware=profile).scenario

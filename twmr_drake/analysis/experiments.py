@@ -27,6 +27,7 @@ __all__ = [
     "EXPERIMENTS",
     "PROFILES",
     "scenario_for",
+    "has_own_scenario",
     "experiment_metrics",
     "judge",
     "margin",
@@ -53,6 +54,12 @@ def _profiles() -> tuple:
 #: Model profiles the experiments run in (``reproduce --profile``; the YAML files in
 #: twmr_drake/hardware/profiles/), nominal first.
 PROFILES = _profiles()
+
+
+def has_own_scenario(name: str) -> bool:
+    """Whether the experiment runs a scenario of its own: not fig18 (a computation on the plant,
+    not a run) nor one measured on other scenarios' runs (``Experiment.evaluate``, remark1)."""
+    return name != "fig18" and EXPERIMENTS[name].evaluate is None
 
 
 def scenario_for(name: str, profile: str = "nominal") -> Scenario:

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from twmr_drake.analysis.compare import comparison_metrics, task_scenario
-from twmr_drake.analysis.experiments import EXPERIMENTS, scenario_for
+from twmr_drake.analysis.experiments import EXPERIMENTS, has_own_scenario, scenario_for
 from twmr_drake.analysis.explain import hardware_slow_mode, nominal_slow_mode
 from twmr_drake.analysis.verdicts import UNRESOLVED, has_displacement_push, profile_config
 from twmr_drake.control.registry import controller_config
@@ -90,7 +90,7 @@ def shared_experiments(names) -> dict:
     """{(task, controller): experiment}: the headline runs that are runs of the paper's
     experiments in ``names`` (the same scenario but for its name and description), so that
     ``reproduce`` runs them once."""
-    scenarios = {n: _unnamed(scenario_for(n)) for n in names if _has_scenario(n)}
+    scenarios = {n: _unnamed(scenario_for(n)) for n in names if has_own_scenario(n)}
     out = {}
     for task in TASKS:
         for c in CONTROLLERS:
@@ -100,10 +100,6 @@ def shared_experiments(names) -> dict:
                     out[(task, c)] = n
                     break
     return out
-
-
-def _has_scenario(name: str) -> bool:
-    return name != "fig18" and EXPERIMENTS[name].evaluate is None
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,12 @@ import functools
 import time
 from dataclasses import dataclass
 
-from twmr_drake.analysis.experiments import EXPERIMENTS, experiment_metrics, scenario_for
+from twmr_drake.analysis.experiments import (
+    EXPERIMENTS,
+    experiment_metrics,
+    has_own_scenario,
+    scenario_for,
+)
 from twmr_drake.errors import ScenarioError
 from twmr_drake.hardware.overlay import apply_overlay
 from twmr_drake.hardware.system import HardwareConfig, load_profile
@@ -158,18 +163,14 @@ def verdict_label(passes: int, runs: int) -> str:
 def experiment_duration(name: str) -> float:
     """The simulated time [s] an experiment's margin is normalized by: its scenario's duration, 0
     for one without a scenario of its own (fig18, remark1; their checks do not use it)."""
-    return 0.0 if _without_scenario(name) else scenario_for(name).duration
-
-
-def _without_scenario(name: str) -> bool:
-    return name == "fig18" or EXPERIMENTS[name].evaluate is not None
+    return 0.0 if not has_own_scenario(name) else scenario_for(name).duration
 
 
 @functools.cache
 def default_seed(name: str) -> int:
     """The seed of an experiment's default run: its scenario's (0 for one measured on other
     scenarios' runs, whose own seeds are 0)."""
-    return 0 if _without_scenario(name) else scenario_for(name).seed
+    return 0 if not has_own_scenario(name) else scenario_for(name).seed
 
 
 #: The status of a run whose push, given by its displacement, could not be solved to a force (the

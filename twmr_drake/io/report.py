@@ -33,6 +33,7 @@ from twmr_drake.analysis.experiments import (
     REMARK1_THRESHOLD,
     equivalent_gain_study,
     experiment_metrics,
+    has_own_scenario,
     scenario_for,
 )
 from twmr_drake.analysis.explain import (
@@ -508,7 +509,7 @@ class ModesTask:
 def _seeded(name: str, profile: str, seed: int | None) -> Scenario | None:
     """The experiment's scenario with its sensor-noise seed set to ``seed`` (None: as shipped, or
     no scenario of its own)."""
-    if seed is None or name == "fig18" or EXPERIMENTS[name].evaluate is not None:
+    if seed is None or not has_own_scenario(name):
         return None
     return dataclasses.replace(scenario_for(name, profile), seed=int(seed))
 
@@ -516,9 +517,7 @@ def _seeded(name: str, profile: str, seed: int | None) -> Scenario | None:
 def _solves_push(name: str, profile: str) -> bool:
     """Whether the experiment's runs solve a push from its displacement (its default run's
     FullRun then gives its tolerance run the force)."""
-    if name == "fig18" or EXPERIMENTS[name].evaluate is not None:
-        return False
-    return has_displacement_push(scenario_for(name, profile))
+    return has_own_scenario(name) and has_displacement_push(scenario_for(name, profile))
 
 
 def run_task(task) -> dict:
